@@ -44,7 +44,7 @@ def main() -> None:
     for r in rows:
         lo, hi = r.ci95
         print(
-            f"| {r.horizon_nm:g} nm | L{r.own_level} vs L{r.other_level} | {r.los}/{r.n} "
+            f"| {r.horizon_nm:g} nm | {r.pairing} | {r.los}/{r.n} "
             f"| {100 * r.rate:.1f}% | [{100 * lo:.1f}, {100 * hi:.1f}]% | {r.deviation_nm:.2f} |"
         )
     print(f"\n{time.perf_counter() - t0:.0f} s; load average {os.getloadavg()[0]:.1f}")

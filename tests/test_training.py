@@ -288,6 +288,24 @@ def test_wilson_interval_matches_scipy() -> None:
         np.testing.assert_allclose(wilson_interval(k, n), (ci.low, ci.high), atol=1e-9)
 
 
+def test_evaluate_table_dynamic_row_equals_a_direct_run() -> None:
+    from hasim.pilots.registry import get_pilot
+    from hasim.pilots.training_env import encounter_batch
+    from hasim.pilots.training_eval import EVAL_SEED, evaluate_table, los_rate
+
+    rows = evaluate_table(horizons_nm=(10.0,), n=40, pairings=((1, 1), (1, 1, True)))
+    assert [r.pairing for r in rows] == ["L1 vs L1", "D1 vs L1"]
+    for r in rows:
+        assert r.n == 40 and 0 <= r.los <= r.n
+        assert r.ci95[0] <= r.rate <= r.ci95[1]
+        assert r.to_json()["pairing"] == r.pairing
+    # reference: a fresh dynamic pilot from the registry against the level-1 policy
+    enc = encounter_batch(40, np.random.default_rng(EVAL_SEED))
+    own = get_pilot("dynamic", 10.0, base_level=1)
+    k, m, dev = los_rate(own, get_pilot("level1", 10.0), enc)
+    assert (rows[1].los, rows[1].n, rows[1].deviation_nm) == (k, m, dev)
+
+
 def _cli() -> typer.Typer:
     app = typer.Typer()
 

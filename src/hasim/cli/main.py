@@ -18,6 +18,7 @@ from hasim import __version__
 from hasim.cli import airspace as airspace_cli
 from hasim.cli import encounters as encounters_cli
 from hasim.cli import importer as importer_cli
+from hasim.cli import paper as paper_cli
 from hasim.cli import replay as replay_cli
 from hasim.cli import results as results_cli
 from hasim.cli import scripted as scripted_cli
@@ -69,6 +70,7 @@ encounters_cli.register(app)
 scripted_cli.register(app)
 airspace_cli.register(app)
 study_cli.register(app)
+paper_cli.register(app)
 
 
 def print_error(message: str) -> None:

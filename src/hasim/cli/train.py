@@ -114,7 +114,7 @@ def _evaluate(out: Path | None, n: int, json_path: Path | None, console: Console
         lo, hi = r.ci95
         table.add_row(
             f"{r.horizon_nm:g} nm",
-            f"L{r.own_level} vs L{r.other_level}",
+            r.pairing,
             f"{r.los}/{r.n}",
             f"{100 * r.rate:.1f}%",
             f"[{100 * lo:.1f}, {100 * hi:.1f}]%",

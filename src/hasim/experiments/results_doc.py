@@ -241,12 +241,17 @@ def _same(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
     return all(a[k] == b[k] for k in _OUTCOME_KEYS)
 
 
-def encounters_markdown(s: Mapping[str, Any], figure_rel: str) -> str:
-    """The ``encounters`` section from a study summary (figure link relative to docs/)."""
+def encounters_markdown(s: Mapping[str, Any], figure_rel: str, command: str | None = None) -> str:
+    """The ``encounters`` section from a study summary (figure link relative to docs/).
+
+    ``command``: what produced the summary (default: the ``hasim encounters`` command).
+    """
+    if command is None:
+        command = f"hasim encounters --n {s['n']} --seed {s['seed']} --write-docs"
     lines = [
         "## Single encounters (paper Fig. 5)",
         "",
-        f"`hasim encounters --n {s['n']} --seed {s['seed']} --write-docs`: {s['n']} random "
+        f"`{command}`: {s['n']} random "
         f"encounters (seed {s['seed']}), shared by every pairing, {s['duration_s']:g} s each, "
         f"pilots: {s.get('pilots', 'trained policies')}. Cyan: LoS in encounters that are "
         "difficult to resolve (hasim.experiments.difficult); bars: 95% Wilson intervals.",
@@ -264,12 +269,17 @@ def encounters_markdown(s: Mapping[str, Any], figure_rel: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def scripted_markdown(s: Mapping[str, Any], figures: Mapping[str, str]) -> str:
-    """The ``scripted`` section; ``figures`` maps a PNG name to its link relative to docs/."""
+def scripted_markdown(
+    s: Mapping[str, Any], figures: Mapping[str, str], command: str = "hasim scripted --write-docs"
+) -> str:
+    """The ``scripted`` section; ``figures`` maps a PNG name to its link relative to docs/.
+
+    ``command``: what produced the summary.
+    """
     lines = [
         "## Scripted encounters (paper Figs. 6-17)",
         "",
-        "`hasim scripted --write-docs`; geometry and the choices behind it in "
+        f"`{command}`; geometry and the choices behind it in "
         "`hasim.experiments.scripted` (scenario 1 starts 999 ft apart: at exactly 1000 ft "
         "two level aircraft are separated under the strict rule and nobody reacts; "
         "scenario 2 flies at 500 kt, the lowest round speed at which its geometry is a "

@@ -15,11 +15,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from hasim.pilots.base import PilotPolicy
+from hasim.pilots.dynamic import DynamicLevelK, LevelActor
 from hasim.pilots.levelk import Level0Policy, obs_params_for
 from hasim.pilots.training_env import Encounters, encounter_batch, run_pair
 from hasim.units import m_to_nm
@@ -35,8 +36,16 @@ __all__ = [
 
 EVAL_SEED: int = 2_000_003
 """Seed of the evaluation encounters (training uses ``--seed``, validation 1000003)."""
-PAIRINGS: tuple[tuple[int, int], ...] = ((0, 0), (1, 0), (2, 1), (1, 1), (2, 2))
-"""(own level, intruder level) pairs of the closing figures."""
+PAIRINGS: tuple[tuple[int, int, bool], ...] = (
+    (0, 0, False),
+    (1, 0, False),
+    (2, 1, False),
+    (1, 1, False),
+    (2, 2, False),
+    (1, 1, True),
+)
+"""(own level, intruder level, own pilot dynamic) of the closing figures; the last row is
+a dynamic level-k pilot of base level 1 (belief variant) against a level-1 intruder."""
 _Z95: float = 1.959963984540054
 """Two-sided 95% standard normal quantile."""
 
@@ -66,6 +75,12 @@ class EvalRow:
     n: int
     ci95: tuple[float, float]
     deviation_nm: float
+    own_dynamic: bool = False
+
+    @property
+    def pairing(self) -> str:
+        """``"L1 vs L0"``; ``"D1 vs L1"`` for a dynamic pilot of base level 1."""
+        return f"{'D' if self.own_dynamic else 'L'}{self.own_level} vs L{self.other_level}"
 
     @property
     def rate(self) -> float:
@@ -76,7 +91,7 @@ class EvalRow:
         """JSON-ready dict."""
         return {
             "horizon_nm": self.horizon_nm,
-            "pairing": f"L{self.own_level} vs L{self.other_level}",
+            "pairing": self.pairing,
             "los": self.los,
             "n": self.n,
             "rate": self.rate,
@@ -103,7 +118,7 @@ def evaluate_table(
     horizons_nm: Sequence[float] = (5.0, 7.5, 10.0),
     n: int = 2000,
     seed: int = EVAL_SEED,
-    pairings: Sequence[tuple[int, int]] = PAIRINGS,
+    pairings: Sequence[tuple[int, int] | tuple[int, int, bool]] = PAIRINGS,
     loader: PolicyLoader | None = None,
     progress: Callable[[EvalRow], None] | None = None,
 ) -> list[EvalRow]:
@@ -113,7 +128,9 @@ def evaluate_table(
         horizons_nm: distance horizons, nm.
         n: single encounters (the same set for every cell).
         seed: their seed.
-        pairings: (own level, intruder level) pairs.
+        pairings: (own level, intruder level[, own pilot dynamic]) tuples; a dynamic
+            own pilot is :class:`hasim.pilots.dynamic.DynamicLevelK` over the loader's
+            level-0, 1 and 2 policies of the horizon (fresh for each row).
         loader: policies by (level, horizon); default the shipped ones (level 0 built in).
         progress: called with each finished row.
     """
@@ -128,11 +145,18 @@ def evaluate_table(
                 cache[level] = Level0Policy(obs_params_for(h)) if level == 0 else load(level, h)
             return cache[level]
 
-        for own_l, other_l in pairings:
-            own = get(own_l)
-            other = None if own_l == other_l else get(other_l)
+        for pairing in pairings:
+            own_l, other_l = pairing[0], pairing[1]
+            dyn = len(pairing) > 2 and bool(pairing[2])
+            if dyn:
+                levels = [cast(LevelActor, get(k)) for k in (0, 1, 2)]
+                own: PilotPolicy = DynamicLevelK(own_l, levels)
+                other: PilotPolicy | None = get(other_l)
+            else:
+                own = get(own_l)
+                other = None if own_l == other_l else get(other_l)
             k, m, dev = los_rate(own, other, enc)
-            row = EvalRow(float(h), own_l, other_l, k, m, wilson_interval(k, m), dev)
+            row = EvalRow(float(h), own_l, other_l, k, m, wilson_interval(k, m), dev, dyn)
             rows.append(row)
             if progress is not None:
                 progress(row)

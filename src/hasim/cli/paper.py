@@ -1,0 +1,91 @@
+"""``hasim paper [--out DIR] [--quick] [--n-jobs N]``: reproduce the paper into a report.
+
+Runs every study of the paper from the shipped policies (encounters, scripted,
+airspace, responsibility, replays; :mod:`hasim.experiments.paper`) with a progress bar
+per stage, then writes ``DIR/report.html`` (:mod:`hasim.viz.report`). Bad input: one
+line on stderr, exit code 2, nothing written.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+__all__ = ["paper_command", "register"]
+
+
+class _Bars:
+    """:class:`hasim.experiments.paper.PaperProgress` on a rich console."""
+
+    def __init__(self, err: Console, out: Console) -> None:
+        self.err, self.out = err, out
+        self.bar: Progress | None = None
+        self.task: int | None = None
+
+    def stage(self, name: str, index: int, total: int) -> None:
+        self.bar = Progress(
+            TextColumn(f"[bold][{index}/{total}] {name}"),
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=self.err,
+            transient=True,
+            disable=not self.err.is_terminal,
+        )
+        self.bar.start()
+        self.task = self.bar.add_task("", total=None)
+
+    def update(self, done: int, total: int | None, label: str = "") -> None:
+        if self.bar is not None and self.task is not None:
+            self.bar.update(self.task, completed=done, total=total, description=label)  # type: ignore[arg-type]
+
+    def finished(self, name: str, seconds: float, message: str) -> None:
+        self.stop()
+        self.out.print(f"{name}: {message}, {seconds:.1f} s", highlight=False)
+
+    def stop(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
+def paper_command(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("paper"),
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Reduced studies (for CI, a few minutes).")
+    ] = False,
+    n_jobs: Annotated[
+        int | None,
+        typer.Option("--n-jobs", "-j", min=1, help="Local workers (default: all cores)."),
+    ] = None,
+) -> None:
+    """Run every study of the paper and write DIR/report.html (figures beside the paper's)."""
+    from hasim.cli.main import print_error
+    from hasim.cli.sweep import EXIT_ABORTED
+    from hasim.experiments.paper import paper_plan, run_paper
+    from hasim.experiments.sweep import SweepAborted
+
+    err, console = Console(stderr=True), Console()
+    bars = _Bars(err, console)
+    command = shlex.join(["hasim", *sys.argv[1:]]) if sys.argv else "hasim paper"
+    try:
+        report = run_paper(out, paper_plan(quick, n_jobs), progress=bars, command=command)
+    except SweepAborted as exc:
+        bars.stop()
+        print_error(f"{exc} (rerun the same command to resume)")
+        raise typer.Exit(EXIT_ABORTED) from None
+    finally:
+        bars.stop()
+    console.print(f"report -> {report}", highlight=False)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``paper`` to ``app``."""
+    app.command("paper")(paper_command)

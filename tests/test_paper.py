@@ -1,0 +1,191 @@
+"""``hasim paper --quick`` end to end, its report, and the Markdown renderer (issue 7)."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from matplotlib import image as mpimg
+
+from hasim.cli.main import main
+from hasim.experiments.paper import MANIFEST_FILE, REPORT_FILE, STAGES
+from hasim.experiments.responsibility_report import FIGURES
+from hasim.viz.mdhtml import inline, markdown_to_html
+from hasim.viz.report import SECTIONS
+
+
+def _run(argv: list[str]) -> int:
+    try:
+        main(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
+@pytest.fixture(scope="module")
+def paper_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("paper") / "p"
+    assert _run(["paper", "--quick", "--out", str(out), "--n-jobs", "1"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def report(paper_dir: Path) -> str:
+    return (paper_dir / REPORT_FILE).read_text(encoding="utf-8")
+
+
+def _load(path: Path) -> dict[str, Any]:
+    doc: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    return doc
+
+
+def test_every_section_in_order(report: str) -> None:
+    ids = re.findall(r'<section id="([^"]+)">', report)
+    assert ids == list(SECTIONS)
+    assert "missing figure" not in report and 'class="missing"' not in report
+    assert "--quick" in report  # the banner says it is the reduced version
+
+
+def test_every_figure_embedded_and_not_blank(paper_dir: Path, report: str) -> None:
+    scripted_pngs = sorted((paper_dir / "scripted").glob("s*.png"))
+    assert len(scripted_pngs) == 2 * 4 + 2 * 2  # per scenario: 4 plan views, 2 distances
+    srcs = re.findall(r'<img alt="[^"]*" src="data:image/png;base64,([^"]+)"', report)
+    # Fig. 1 + Fig. 5 + Figs. 6-17 + Figs. 18-21
+    assert len(srcs) == 1 + 1 + len(scripted_pngs) + len(FIGURES)
+    for b64 in srcs:
+        img = mpimg.imread(io.BytesIO(base64.b64decode(b64)), format="png")
+        assert img.shape[0] >= 300 and img.shape[1] >= 400
+        assert float(np.std(img[..., :3])) > 0.01  # not a blank canvas
+    # the embedded figures are the study's files, byte for byte
+    fig5 = base64.b64encode((paper_dir / "encounters" / "fig5.png").read_bytes()).decode()
+    assert fig5 in srcs
+
+
+def test_self_contained(report: str) -> None:
+    assert "<script" not in report and "<link" not in report
+    for attr in re.findall(r'(?:src|href)="([^"]+)"', report):
+        assert not re.match(r"^[a-z]+://", attr), attr
+        assert attr.startswith(("#", "data:image/png;base64,", "replays/")), attr
+
+
+def test_replay_links_resolve(paper_dir: Path, report: str) -> None:
+    links = re.findall(r'href="(replays/[^"]+\.html)"', report)
+    scripted_runs = [p.parent.name for p in (paper_dir / "scripted").glob("s*_*/summary.json")]
+    assert len(scripted_runs) == 8
+    assert sorted(links) == sorted(
+        ["replays/airspace.html", *(f"replays/{r}.html" for r in scripted_runs)]
+    )
+    for link in links:
+        page = (paper_dir / link).read_text(encoding="utf-8")
+        assert page.startswith("<!DOCTYPE html>") and "/*__HASIM_DATA__*/" not in page
+
+
+def test_numbers_come_from_the_studies(paper_dir: Path, report: str) -> None:
+    enc = _load(paper_dir / "encounters" / "summary.json")
+    assert enc["n"] == 60
+    r = enc["results"]["10"]["L1vL0"]
+    lo, hi = r["los_rate_ci95"]
+    assert f"{100 * r['los_rate']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}]%" in report
+    scripted = _load(paper_dir / "scripted" / "summary.json")
+    case = scripted["scenarios"]["s1"]["cases"]["L1vL0"]
+    assert f"| {case['min_horizontal_nm']:.3f} |" not in report  # rendered as a table
+    assert f"<td>{case['min_horizontal_nm']:.3f}</td>" in report
+    resp = _load(paper_dir / "responsibility" / "summary.json")
+    assert resp and "Responsibility study: the paper" in report
+    air = _load(paper_dir / "airspace" / "summary.json")
+    assert air["n_manned"] == 40 and air["n_uas"] == 3
+    assert f"{air['n_manned']} + {air['n_uas']} (paper: 188 + 3)" in report
+
+
+def test_manifest_has_every_stage(paper_dir: Path) -> None:
+    m = _load(paper_dir / MANIFEST_FILE)
+    assert list(m["stages"]) == list(STAGES)
+    assert all(m["stages"][s]["wall_s"] > 0 for s in STAGES)
+    assert m["total_wall_s"] >= sum(m["stages"][s]["wall_s"] for s in STAGES) - 1e-6
+    assert m["plan"]["quick"] is True and m["plan"]["encounters_n"] == 60
+    assert m["stages"]["responsibility"]["runs"] == 2 * 3 * 3
+    assert m["stages"]["responsibility"]["failed"] == 0
+    assert m["environment"]["code_version"]["hasim"]
+
+
+def test_bad_out_dir_exit_2_nothing_written(tmp_path: Path, capsys: Any) -> None:
+    f = tmp_path / "a_file"
+    f.write_text("x", encoding="utf-8")
+    assert _run(["paper", "--quick", "--out", str(f)]) == 2
+    assert f.read_text(encoding="utf-8") == "x"
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "mine.txt").write_text("keep", encoding="utf-8")
+    assert _run(["paper", "--quick", "--out", str(other)]) == 2
+    assert sorted(p.name for p in other.iterdir()) == ["mine.txt"]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(e.startswith("error: --out") for e in err)
+    assert "not a hasim paper directory" in err[1]
+
+
+@pytest.mark.slow
+def test_rerun_resumes_responsibility(paper_dir: Path, tmp_path: Path) -> None:
+    import shutil
+
+    copy = tmp_path / "p"
+    shutil.copytree(paper_dir, copy)
+    before = (copy / "encounters" / "summary.json").read_bytes()
+    assert _run(["paper", "--quick", "--out", str(copy), "--n-jobs", "1"]) == 0
+    m = _load(copy / MANIFEST_FILE)
+    assert m["stages"]["responsibility"]["skipped"] == m["stages"]["responsibility"]["runs"]
+    assert (copy / "encounters" / "summary.json").read_bytes() == before  # same plan, same bits
+
+
+# --- the Markdown subset ------------------------------------------------------------
+
+
+def _no_image(alt: str, path: str) -> str:
+    return f"[img {alt} {path}]"
+
+
+def test_inline_escapes_before_markup() -> None:
+    assert inline("a <b> & `x<y>` **bold** *it*") == (
+        "a &lt;b&gt; &amp; <code>x&lt;y&gt;</code> <strong>bold</strong> <em>it</em>"
+    )
+    assert inline("2 * 3 * 4") == "2 * 3 * 4"  # spaced asterisks are not emphasis
+
+
+def test_markdown_blocks() -> None:
+    md = "\n".join(
+        [
+            "<!-- BEGIN x -->",
+            "## Title *x*",
+            "",
+            "para one",
+            "continues",
+            "",
+            "| a | b |",
+            "|---|---|",
+            "| 1 | **2** |",
+            "| 3 | 4 |",
+            "",
+            "- item `c`",
+            "- item d",
+            "![alt](fig/a.png)",
+        ]
+    )
+    out = markdown_to_html(md, _no_image, heading_offset=1)
+    assert out.splitlines() == [
+        "<h3>Title <em>x</em></h3>",
+        "<p>para one continues</p>",
+        "<table><thead><tr><th>a</th><th>b</th></tr></thead><tbody>"
+        "<tr><td>1</td><td><strong>2</strong></td></tr><tr><td>3</td><td>4</td></tr>"
+        "</tbody></table>",
+        "<ul><li>item <code>c</code></li><li>item d</li></ul>",
+        "[img alt fig/a.png]",
+    ]
+
+
+def test_table_needs_separator_row() -> None:
+    assert markdown_to_html("| a | b |\n| c |", _no_image) == "<p>| a | b | | c |</p>"
