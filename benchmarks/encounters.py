@@ -9,13 +9,15 @@ Runs :func:`hasim.experiments.encounters_study.run_encounter_study` in this proc
   difficult labelling included, in < 10 s), with encounters per second and ms per
   encounter;
 * the whole study: encounters per second over every batch and label;
-* against BlueSky: its pairwise Monte Carlo figure as stated in
-  ``../shared/baselines/bluesky/README.md`` (213 ms per 300 s encounter, C++ CD + MVP,
-  measured on this kind of machine; BlueSky is not run here) beside our ms per
-  encounter, and the ratio. Our encounters last ``duration`` s (the latest CPA + 60 s,
-  about 300 s for the default generator), so the comparison is per encounter of similar
-  simulated length; BlueSky's encounters had no pilot model, ours fly trained NFQ
-  policies (or the stand-in) and the oracle.
+* against BlueSky, run in the same benchmark on the same machine after ours:
+  ``benchmarks/bluesky_pairwise.py`` in BlueSky's venv (``--bluesky-python``;
+  ``benchmarks/bluesky_setup.sh``) flies ``--bluesky-n`` pairwise encounters of 300 s
+  (``RESET``, ``CRE``, ``CRECONFS``, C++ CD + MVP), and the ratio of ms per encounter
+  is printed. The baseline README states 213 ms for that loop on this kind of machine
+  (printed for reference). Our encounters last ``duration`` s (the latest CPA + 60 s,
+  about 300 s for the default generator), so the comparison is per encounter of the
+  same simulated length; BlueSky's encounters have no pilot model, ours fly trained
+  NFQ policies (or the stand-in) and the oracle. ``--no-bluesky`` skips it.
 
 ``--stand-in`` replaces the trained policies by a rule (pitch away from a detected
 intruder) when they are not shipped, so the engine's cost can be measured before
@@ -23,15 +25,20 @@ training finishes; the output says so.
 
 Run from the repository root:
     /work/venv/bin/python benchmarks/encounters.py [--n 5000] [--horizons 5,7.5,10] \\
-        [--pairings L1vL0,...] [--seed 0] [--stand-in]
+        [--pairings L1vL0,...] [--seed 0] [--stand-in] [--bluesky-n 100] [--no-bluesky]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
+import re
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -50,7 +57,7 @@ from hasim.pilots.registry import PilotSpec, PilotUnavailableError, get_pilot
 from hasim.types import Int8Array
 from hasim.units import nm_to_m
 
-BLUESKY_MS_PER_ENCOUNTER: float = 213.0
+BLUESKY_STATED_MS: float = 213.0
 """BlueSky 1.1.1 pairwise Monte Carlo, ms per 300 s encounter (baselines/bluesky/README.md)."""
 BLUESKY_ENCOUNTER_S: float = 300.0
 """Simulated length of BlueSky's encounters, s."""
@@ -81,6 +88,27 @@ def _stand_in(spec: PilotSpec) -> PilotPolicy:
     return _VerticalRule(spec.horizon_nm or 10.0)
 
 
+def run_bluesky_pairwise(python: Path, n: int, seed: int) -> float:
+    """ms per encounter of ``benchmarks/bluesky_pairwise.py`` (nan if it cannot run)."""
+    script = Path(__file__).with_name("bluesky_pairwise.py")
+    if not python.is_file():
+        print(f"BlueSky: no interpreter at {python} (benchmarks/bluesky_setup.sh)")
+        return float("nan")
+    with tempfile.TemporaryDirectory() as wd:
+        env = {**os.environ, "BS_WORKDIR": wd}
+        out = subprocess.run(
+            [str(python), str(script), str(n), str(seed)],
+            capture_output=True, text=True, env=env, cwd=wd, check=False,
+        )  # fmt: skip
+    m = re.search(r"ms_per_encounter=([0-9.]+).*los_encounters=(\d+)", out.stdout)
+    if out.returncode != 0 or m is None:
+        print(f"BlueSky failed: {(out.stderr or out.stdout).strip().splitlines()[-1:]}")
+        return float("nan")
+    print(f"BlueSky (measured now, {n} encounters, C++ CD + MVP): {m[1]} ms per "
+          f"{BLUESKY_ENCOUNTER_S:g} s encounter, {m[2]} of {n} lost separation")  # fmt: skip
+    return float(m[1])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=5000)
@@ -88,6 +116,9 @@ def main() -> None:
     ap.add_argument("--pairings", default=",".join(DEFAULT_PAIRINGS))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--stand-in", action="store_true", help="rule pilots if not shipped")
+    ap.add_argument("--bluesky-n", type=int, default=100, help="BlueSky encounters")
+    ap.add_argument("--no-bluesky", action="store_true", help="skip BlueSky")
+    ap.add_argument("--bluesky-python", type=Path, default=Path("/work/bsvenv/bin/python"))
     a = ap.parse_args()
     horizons = tuple(float(h) for h in a.horizons.split(","))
     cfg = EncounterStudyConfig(
@@ -128,11 +159,13 @@ def main() -> None:
     print(f"whole study: {len(res.cases)} batches x {cfg.n} = {n_enc} encounters in "
           f"{wall:.1f} s (labelling included): {n_enc / wall:.0f} encounters/s, "
           f"{ms:.3f} ms per encounter")  # fmt: skip
-    print(f"BlueSky (stated, baselines/bluesky/README.md, not run here): "
-          f"{BLUESKY_MS_PER_ENCOUNTER:g} ms per {BLUESKY_ENCOUNTER_S:g} s encounter "
-          f"-> {1e3 / BLUESKY_MS_PER_ENCOUNTER:.1f} encounters/s")  # fmt: skip
-    print(f"ratio: hasim {BLUESKY_MS_PER_ENCOUNTER / ms:.0f}x BlueSky per encounter "
-          f"(ours {res.duration_s:g} s long, BlueSky's {BLUESKY_ENCOUNTER_S:g} s)")  # fmt: skip
+    print(f"BlueSky stated (baselines/bluesky/README.md): {BLUESKY_STATED_MS:g} ms per "
+          f"{BLUESKY_ENCOUNTER_S:g} s encounter")  # fmt: skip
+    if not a.no_bluesky:
+        bs_ms = run_bluesky_pairwise(a.bluesky_python, a.bluesky_n, a.seed)
+        if math.isfinite(bs_ms):
+            lengths = f"ours {res.duration_s:g} s long, BlueSky's {BLUESKY_ENCOUNTER_S:g} s"
+            print(f"ratio: hasim {bs_ms / ms:.0f}x BlueSky per encounter ({lengths})")
     verdict = "met" if worst < AIM_S * cfg.n / 5000 else "NOT met"
     print(f"aim (one horizon and pairing, labelling included, < 10 s per 5000): {verdict}; "
           f"slowest {worst:.2f} s")  # fmt: skip

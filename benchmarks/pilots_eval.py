@@ -39,13 +39,17 @@ def main() -> None:
 
     t0 = time.perf_counter()
     rows: list[EvalRow] = evaluate_table(n=args.n, seed=args.seed, loader=loader)
-    print("| horizon | pairing | LoS | rate | 95% Wilson | own deviation (nm) |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print(
+        "| horizon | pairing | LoS | rate | 95% Wilson | own deviation (nm) "
+        "| final altitude offset, median (ft) |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         lo, hi = r.ci95
         print(
             f"| {r.horizon_nm:g} nm | {r.pairing} | {r.los}/{r.n} "
-            f"| {100 * r.rate:.1f}% | [{100 * lo:.1f}, {100 * hi:.1f}]% | {r.deviation_nm:.2f} |"
+            f"| {100 * r.rate:.1f}% | [{100 * lo:.1f}, {100 * hi:.1f}]% | {r.deviation_nm:.2f} "
+            f"| {r.alt_offset_ft:.0f} |"
         )
     print(f"\n{time.perf_counter() - t0:.0f} s; load average {os.getloadavg()[0]:.1f}")
     if args.json is not None:

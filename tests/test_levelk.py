@@ -171,7 +171,9 @@ def test_greedy_ties_go_to_the_lowest_action_and_boltzmann_samples() -> None:
     flat = QFunction(MLP((15, 4, 1), np.random.default_rng(0)), Scaling.identity(15))
     flat.mlp.params[:] = 0.0  # Q = 0 for every action
     greedy = LevelKPolicy(flat, 1, obs_params_for(10.0), goal_rule=False)
-    assert (greedy.act_from_obs(obs) == LEFT).all()
+    act = greedy.act_from_obs(obs)
+    assert (act[obs.observer] == LEFT).all() and (act[~obs.observer] == STRAIGHT).all()
+    assert (~obs.observer).any()  # the batch has inactive rows (padding)
     ruled = LevelKPolicy(flat, 1, obs_params_for(10.0))
     a = ruled.act_from_obs(obs)
     assert set(np.unique(a[obs.status == 1])) == {LEFT}

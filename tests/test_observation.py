@@ -268,6 +268,34 @@ def test_paper_figure_example_angles() -> None:
     assert field(o, "phi_v") == pytest.approx(e, abs=1e-12)
 
 
+def test_traffic_in_any_direction_within_the_horizon() -> None:
+    # 8 nm behind, flying away: outside the sector and no conflict, yet traffic
+    st, plan = scene([([0.0, -8 * NM, 0.0], 150.0, 180.0, 0.0)])
+    o = observe(st, plan)
+    assert field(o, "status") == 0 and field(o, "traffic") == 1
+    assert field(o, "traffic", 1) == 1  # symmetric: we are within its horizon too
+    # positive control: 12 nm behind is beyond the 10 nm horizon
+    st, plan = scene([([0.0, -12 * NM, 0.0], 150.0, 180.0, 0.0)])
+    assert field(observe(st, plan), "traffic") == 0
+    # 4.99 nm and 900 ft: in LoS now, so traffic even with a 5 nm horizon (3-D range > 5 nm)
+    st, plan = scene([([4.99 * NM, 0.0, 900 * FT], 150.0, 90.0, 0.0)])
+    o = own_obs(st, plan, horizon_m=5 * NM)
+    assert field(o, "traffic") == 1 and field(o, "status") == 1
+    st, plan = scene([([5.01 * NM, 0.0, 900 * FT], 150.0, 90.0, 0.0)])
+    assert field(own_obs(st, plan, horizon_m=5 * NM), "traffic") == 0
+
+
+def test_command_angles_to_the_ideal_line() -> None:
+    # flying north, destination 100 km east and 1 km up; commands: heading 45 deg, pitch 10 deg
+    st, plan = scene([], dest=[100e3, 0.0, 1000.0])
+    st = dataclasses.replace(st, psi_cmd=np.array([[45 * D2R]]), theta_cmd=np.array([[10 * D2R]]))
+    o = observe(st, plan)
+    assert field(o, "beta_h_cmd") == pytest.approx(-45 * D2R, abs=1e-12)  # left of the line
+    assert field(o, "beta_v_cmd") == pytest.approx(10 * D2R - math.atan2(1000.0, 100e3), abs=1e-12)
+    assert field(o, "pitch_cmd") == pytest.approx(10 * D2R, abs=1e-15)
+    assert field(o, "beta_h") == pytest.approx(-90 * D2R, abs=1e-12)  # the velocity: north
+
+
 # ---------------------------------------------------------------- oracles: scalar and pruned
 
 
@@ -308,12 +336,18 @@ def random_worlds(
     plan = FlightPlan(
         start=pos.copy(), waypoints=dest[:, :, None, :], n_waypoints=np.ones((w, n), np.int64)
     )
+    # commands that differ from the flown heading and pitch (a turn or pitch in progress)
+    st = dataclasses.replace(
+        st,
+        psi_cmd=wrap_pi(psi + rng.choice([-1.0, 0.0, 1.0], (w, n)) * math.pi / 4),
+        theta_cmd=rng.choice([-10.0, 0.0, 10.0], (w, n)) * D2R,
+    )
     return st, plan
 
 
 def test_vectorised_equals_scalar_reference() -> None:
     rng = np.random.default_rng(1)
-    n_det = n_multi = 0
+    n_det = n_multi = n_traffic = 0
     for n in (2, 3, 5, 8):
         st, plan = random_worlds(rng, 60, n, 9000.0)
         prev = rng.integers(0, 5, (60, n)).astype(np.int8)
@@ -334,9 +368,14 @@ def test_vectorised_equals_scalar_reference() -> None:
                         "enc_h",
                         "enc_v",
                         "prev_action",
+                        "traffic",
+                        "pitch_cmd",
                     ):
                         assert getattr(o, name)[w, i] == ref[name], (name, w, i)
-                    for name in ("phi_h", "phi_v", "beta_h", "beta_v", "dev_angle", "range_rate"):
+                    for name in (
+                        *("phi_h", "phi_v", "beta_h", "beta_v", "dev_angle", "range_rate"),
+                        *("beta_h_cmd", "beta_v_cmd"),
+                    ):
                         assert abs(getattr(o, name)[w, i] - ref[name]) <= 1e-12, (
                             name,
                             w,
@@ -346,20 +385,26 @@ def test_vectorised_equals_scalar_reference() -> None:
                     assert abs(o.t_los[w, i] - ref["t_los"]) <= 1e-9 * max(1.0, ref["t_los"])
             n_det += int(o.status.sum())
             n_multi += int((o.n_detected >= 2).sum())
+            n_traffic += int((o.traffic & (o.status == 0)).sum())
     assert n_det > 300  # the random states exercise detection, not just empty skies
+    assert n_traffic > 100  # and traffic in the horizon without a predicted conflict
     assert n_multi > 20  # and the choice among several detected intruders
     assert n_multi > 20  # and the choice among several detected intruders
 
 
 def test_dense_equals_pruned_n300() -> None:
     rng = np.random.default_rng(7)
-    for w, n in ((1, 300), (3, 120)):
-        st, plan = random_worlds(rng, w, n, 40000.0)
+    n_traffic = 0
+    for w, n, box in ((1, 300, 40000.0), (3, 120, 40000.0), (1, 300, 200000.0)):
+        st, plan = random_worlds(rng, w, n, box)
         a = observe(st, plan, method="dense")
         b = observe(st, plan, method="pruned")
         assert int(a.status.sum()) > 20 and int(a.n_detected.max()) >= 2
+        n_traffic += int((a.traffic.astype(bool) & (a.status == 0)).sum())
         for f in dataclasses.fields(Observation):
             np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
+    # the sparse world has traffic that is not a detection (beyond the LoS candidates)
+    assert n_traffic > 20
 
 
 # ---------------------------------------------------------------- encoding

@@ -109,7 +109,10 @@ def _evaluate(out: Path | None, n: int, json_path: Path | None, console: Console
         rows = evaluate_table(n=n, loader=loader)
     except (ValueError, FileNotFoundError) as exc:
         raise UserError(str(exc)) from None
-    table = Table("horizon", "pairing", "LoS", "rate", "95% interval", "own deviation (nm)")
+    table = Table(
+        "horizon", "pairing", "LoS", "rate", "95% interval", "own deviation (nm)",
+        "final altitude offset, median (ft)",
+    )  # fmt: skip
     for r in rows:
         lo, hi = r.ci95
         table.add_row(
@@ -119,6 +122,7 @@ def _evaluate(out: Path | None, n: int, json_path: Path | None, console: Console
             f"{100 * r.rate:.1f}%",
             f"[{100 * lo:.1f}, {100 * hi:.1f}]%",
             f"{r.deviation_nm:.2f}",
+            f"{r.alt_offset_ft:.0f}",
         )
     console.print(table)
     console.print(f"evaluated in {time.perf_counter() - t0:.0f} s")

@@ -424,6 +424,7 @@ def _straight(
                 t=c.t0 + k * sp.dt_s, pos=np.stack([cur.x.T, cur.y.T, cur.z.T], axis=-1),
                 vel=vel[ww] if k == 0 else np.stack([cur.vx.T, cur.vy.T, cur.vz.T], axis=-1),
                 active=state.active[ww], kind=state.kind[ww],
+                psi_cmd=state.psi_cmd[ww], theta_cmd=state.theta_cmd[ww],
             )  # fmt: skip
             sub = FlightPlan(plan.start[ww], plan.waypoints[ww], plan.n_waypoints[ww])
             det = live & (observe(st, sub, obs, method="dense").status == 1).any(axis=1)

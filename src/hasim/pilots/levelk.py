@@ -9,6 +9,14 @@ counterpart with the same :meth:`~LevelKPolicy.act_from_obs` API (always straigh
 so that a dynamic level-k rule can ask every level "what would you do here?" in the
 same way; :func:`level_policy` returns either.
 
+Navigation rule (on for the shipped policies, stored in the sidecar): a pilot with
+nobody within its distance horizon in any direction (:attr:`Observation.traffic` 0)
+and no intruder detected flies its plan: :func:`navigation_actions` picks the action
+that brings its commanded heading and pitch closest to the ideal line to its
+destination. The network decides whenever anybody is within the horizon. Without
+it, the sign observation cannot tell "just after an avoidance" from "long after" and
+the learned policies held their avoidance pitch for good (docs/pilots.md, "Known limitations").
+
 Ties between equal Q-values go to the lowest action index (``np.argmax``), so the
 greedy policy is deterministic. An optional Boltzmann temperature (Q units, i.e.
 reward units of paper eq 11) models bounded rationality: actions are then drawn with
@@ -23,7 +31,17 @@ from typing import Any, Literal
 import numpy as np
 
 from hasim.dynamics.state import AircraftState
-from hasim.pilots.actions import N_ACTIONS, STRAIGHT
+from hasim.geometry.angles import wrap_pi
+from hasim.pilots.actions import (
+    DOWN,
+    LEFT,
+    N_ACTIONS,
+    PITCH_STEP_RAD,
+    RIGHT,
+    STRAIGHT,
+    TURN_RAD,
+    UP,
+)
 from hasim.pilots.base import DecisionContext
 from hasim.pilots.encoding import EncodingMode, encode_all_actions
 from hasim.pilots.mlp import QFunction
@@ -38,6 +56,8 @@ __all__ = [
     "ValueTransform",
     "in_goal_region",
     "level_policy",
+    "navigation_actions",
+    "navigation_mask",
     "obs_params_for",
     "value_transform",
     "value_untransform",
@@ -99,6 +119,41 @@ def in_goal_region(obs: Observation, goal_angle_rad: float = DEFAULT_GOAL_ANGLE_
     return out
 
 
+_NAV_DPSI = np.zeros(N_ACTIONS)
+_NAV_DPSI[LEFT], _NAV_DPSI[RIGHT] = -TURN_RAD, TURN_RAD
+_NAV_DTH = np.zeros(N_ACTIONS)
+_NAV_DTH[UP], _NAV_DTH[DOWN] = PITCH_STEP_RAD, -PITCH_STEP_RAD
+"""Heading and pitch command change of each action, rad (index = action)."""
+
+
+def navigation_mask(obs: Observation) -> BoolArray:
+    """Pilots the navigation rule flies: active, nothing detected, nobody within the
+    horizon. (...)."""
+    out: BoolArray = obs.observer & (obs.status == 0) & (obs.traffic == 0)
+    return out
+
+
+def navigation_actions(obs: Observation) -> Int8Array:
+    """The action bringing the commands closest to the ideal line (module docstring).
+
+    For each of the five actions the commands it would give (heading +-45 deg, pitch
+    +-10 deg clipped to +-10 deg, :func:`hasim.pilots.actions.apply_actions`) are
+    compared with the ideal heading and flight-path angle towards the destination;
+    the action with the smallest ``|heading error| + |pitch error|`` (rad) wins,
+    straight on ties (so a pilot on its line keeps flying it, and a residual smaller
+    than half a step is not chased). Evaluated on the commands, not on the lagging
+    velocity, so it settles without oscillating. Fields (...) -> (...) int8.
+    """
+    psi_err = np.abs(wrap_pi(obs.beta_h_cmd[..., None] + _NAV_DPSI))
+    ideal_th = (obs.pitch_cmd - obs.beta_v_cmd)[..., None]
+    th_new = np.clip(obs.pitch_cmd[..., None] + _NAV_DTH, -PITCH_STEP_RAD, PITCH_STEP_RAD)
+    cost = psi_err + np.abs(th_new - ideal_th)
+    best = np.argmin(cost, axis=-1)
+    keep = cost[..., STRAIGHT] <= np.take_along_axis(cost, best[..., None], -1)[..., 0] + 1e-12
+    out: Int8Array = np.where(keep, STRAIGHT, best).astype(np.int8)
+    return out
+
+
 def obs_params_for(horizon_nm: float) -> ObservationParams:
     """The default observation parameters with distance horizon ``horizon_nm`` (nm)."""
     if not (math.isfinite(horizon_nm) and horizon_nm > 0):
@@ -119,6 +174,9 @@ class LevelKPolicy:
             Q-value of straight is known to be the best (0); the network decides
             everywhere else. On by default (it is how the policies are trained).
         goal_angle_rad: angle tolerance of the goal region, rad (:func:`in_goal_region`).
+        nav_rule: fly the plan with nobody within the horizon
+            (:func:`navigation_actions`); the network decides otherwise. Off by
+            default (a bare Q-function); the shipped policies store it on.
         transform: the network output is Q (``"none"``) or h(Q) (``"sqrt"``, see
             :func:`value_transform`); :meth:`q_values` always returns Q.
         name: policy name (default ``"level{level}"``).
@@ -126,7 +184,7 @@ class LevelKPolicy:
 
     Attributes:
         name, level, obs_params, encoding, q, temperature, meta, goal_rule,
-            goal_angle_rad, transform: as given.
+            goal_angle_rad, nav_rule, transform: as given.
         horizon_m: distance horizon, m.
     """
 
@@ -142,6 +200,7 @@ class LevelKPolicy:
         goal_rule: bool = True,
         transform: ValueTransform = "none",
         goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD,
+        nav_rule: bool = False,
     ) -> None:
         if level not in (1, 2):
             raise ValueError(f"level-k: a learned policy has level 1 or 2, got {level}")
@@ -156,6 +215,7 @@ class LevelKPolicy:
         self.temperature = float(temperature)
         self.goal_rule = bool(goal_rule)
         self.goal_angle_rad = float(goal_angle_rad)
+        self.nav_rule = bool(nav_rule)
         if transform not in ("none", "sqrt"):
             raise ValueError(f"level-k: unknown value transform {transform!r}")
         self.transform: ValueTransform = transform
@@ -181,11 +241,39 @@ class LevelKPolicy:
 
         With a positive :attr:`temperature` the action is sampled from the softmax of
         ``Q / temperature`` (``rng`` is then required). With :attr:`goal_rule`, pilots
-        in the goal region fly straight.
+        in the goal region fly straight; with :attr:`nav_rule`, pilots with nobody
+        within the horizon fly :func:`navigation_actions`. A greedy policy runs the
+        network only on the rows no rule decides (inactive rows: straight).
         """
-        act = self._choose(self.q_values(obs), rng)
+        if self.temperature > 0.0:
+            return self._rules(obs, self._choose(self.q_values(obs), rng))
+        return self._rules(obs, self._network(obs, self._network_rows(obs, obs.observer), rng))
+
+    def _network_rows(self, obs: Observation, rows: BoolArray) -> BoolArray:
+        """``rows`` without the pilots a rule decides."""
+        if self.goal_rule:
+            rows = rows & ~in_goal_region(obs, self.goal_angle_rad)
+        if self.nav_rule:
+            rows = rows & ~navigation_mask(obs)
+        return rows
+
+    def _network(
+        self, obs: Observation, rows: BoolArray, rng: np.random.Generator | None
+    ) -> Int8Array:
+        """The network's actions on ``rows``; straight elsewhere."""
+        out = np.full(rows.shape, STRAIGHT, dtype=np.int8)
+        idx = np.nonzero(rows)
+        if idx[0].size:
+            x = encode_all_actions(obs, self.encoding)[idx]
+            out[idx] = self._choose(value_untransform(self.q.value(x), self.transform), rng)
+        return out
+
+    def _rules(self, obs: Observation, act: Int8Array) -> Int8Array:
+        """Apply the goal and navigation rules to the network's actions."""
         if self.goal_rule:
             act = np.where(in_goal_region(obs, self.goal_angle_rad), STRAIGHT, act).astype(np.int8)
+        if self.nav_rule:
+            act = np.where(navigation_mask(obs), navigation_actions(obs), act).astype(np.int8)
         return act
 
     def _choose(self, qv: FloatArray, rng: np.random.Generator | None) -> Int8Array:
@@ -204,19 +292,13 @@ class LevelKPolicy:
     def decide(self, ctx: DecisionContext) -> Int8Array:
         """``act_from_obs`` of the (shared, cached) observation of this instant.
 
-        The network runs only on the rows of ``ctx.controlled`` (the others are
-        returned as straight and ignored by the engine); greedy results there equal
-        :meth:`act_from_obs`.
+        The network runs only on the rows of ``ctx.controlled`` that no rule decides
+        (the rows not controlled are returned as straight and ignored by the engine);
+        greedy results there equal :meth:`act_from_obs`.
         """
         obs = ctx.observation(self.obs_params)
-        out = np.full(ctx.controlled.shape, STRAIGHT, dtype=np.int8)
-        rows = np.nonzero(ctx.controlled)
-        if rows[0].size:
-            x = encode_all_actions(obs, self.encoding)[rows]
-            out[rows] = self._choose(value_untransform(self.q.value(x), self.transform), ctx.rng)
-        if self.goal_rule:
-            out = np.where(in_goal_region(obs, self.goal_angle_rad), STRAIGHT, out).astype(np.int8)
-        return out
+        out = self._network(obs, self._network_rows(obs, ctx.controlled), ctx.rng)
+        return self._rules(obs, out)
 
     def __repr__(self) -> str:
         nm = self.horizon_m / nm_to_m(1.0)

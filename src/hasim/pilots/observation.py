@@ -24,6 +24,13 @@ straight-line motion) or a LoS with j exists now (this bypasses sector and closi
 The attended intruder is the detected one with the earliest predicted LoS entry
 (0 when in LoS now), ties broken by smaller range, then smaller index.
 
+Traffic (``traffic`` 1) when any other active aircraft is within the distance horizon in
+any direction (the sphere, not only the sector: an intruder just avoided is still known
+when it has left the field of view), conflicting or not, or in LoS now. With the
+commanded heading and pitch relative to the ideal line (``beta_h_cmd``, ``beta_v_cmd``)
+it drives the navigation rule of :mod:`hasim.pilots.levelk` (an empty sector: fly the
+plan). Neither is a network input.
+
 Encounter types of the attended intruder: ``dpsi = wrap(psi_j - psi_i)`` of the
 horizontal velocities: ``|dpsi| >= enc_head_on_rad`` C#1 head-on (-1);
 ``|dpsi| <= enc_same_dir_rad`` C#4 same direction / overtaking (+1); otherwise
@@ -128,6 +135,10 @@ class Observation:
         range_rate: d|r|/dt of the attended intruder, m/s (negative = closing).
         t_los: predicted LoS entry time of the attended intruder, s (0 = in LoS now).
         prev_action: previous action code (hasim.pilots.actions).
+        traffic: 1 when another active aircraft is within the horizon (or in LoS now).
+        beta_h_cmd: commanded heading minus ideal heading, (-pi, pi], positive right.
+        beta_v_cmd: commanded pitch minus ideal flight-path angle, positive above.
+        pitch_cmd: commanded pitch, rad.
         observer: active aircraft (the rows that carry an observation).
     """
 
@@ -147,6 +158,10 @@ class Observation:
     range_rate: FloatArray
     t_los: FloatArray
     prev_action: Int8Array
+    traffic: Int8Array
+    beta_h_cmd: FloatArray
+    beta_v_cmd: FloatArray
+    pitch_cmd: FloatArray
     observer: BoolArray
 
 
@@ -194,19 +209,33 @@ def _in_fov(r: FloatArray, fr: FloatArray, p: ObservationParams) -> BoolArray:
     return out
 
 
+def _los_now(r: FloatArray, p: ObservationParams) -> BoolArray:
+    out: BoolArray = (r[0] * r[0] + r[1] * r[1] < p.los_h_m * p.los_h_m) & (
+        np.abs(r[2]) < p.los_v_m
+    )
+    return out
+
+
+def _traffic_terms(r: FloatArray, p: ObservationParams) -> BoolArray:
+    """Pairs with r = p_b - p_a: each within the other's horizon, or in LoS now."""
+    out: BoolArray = (_dot(r, r) < p.horizon_m * p.horizon_m) | _los_now(r, p)
+    return out
+
+
 def _pair_terms(
     P: FloatArray, V: FloatArray, F: FloatArray, a: IntArray, b: IntArray, p: ObservationParams
-) -> tuple[BoolArray, BoolArray, FloatArray, FloatArray]:
-    """Pairs a < b (flat indices): (a detects b, b detects a, LoS entry time s, range^2)."""
+) -> tuple[BoolArray, BoolArray, FloatArray, FloatArray, BoolArray]:
+    """Pairs a < b (flat indices): (a detects b, b detects a, LoS entry time s, range^2,
+    traffic to each other)."""
     r = P[:, b] - P[:, a]
     v = V[:, b] - V[:, a]
     rng2 = _dot(r, r)
     conflict, t_in, _ = conflict_within(_aos(r), _aos(v), p.los_h_m, p.los_v_m, p.window_s)
-    los_now = (r[0] * r[0] + r[1] * r[1] < p.los_h_m * p.los_h_m) & (np.abs(r[2]) < p.los_v_m)
+    los_now = _los_now(r, p)
     pred = (rng2 < p.horizon_m * p.horizon_m) & (_dot(r, v) < 0.0) & conflict
     d_ab = (pred & _in_fov(r, F[:, :, a], p)) | los_now
     d_ba = (pred & _in_fov(-r, F[:, :, b], p)) | los_now
-    return d_ab, d_ba, np.where(los_now, 0.0, t_in), rng2
+    return d_ab, d_ba, np.where(los_now, 0.0, t_in), rng2, _traffic_terms(r, p)
 
 
 @lru_cache(maxsize=64)
@@ -221,8 +250,9 @@ def _dense_tables(n: int) -> tuple[IntArray, IntArray, IntArray, IntArray, BoolA
     return iu, ju, others, pidx, others > i
 
 
-Selection = tuple[IntArray, IntArray, FloatArray]
-"""(attended index (W, N), number detected (W, N), LoS entry time of the attended (W, N))."""
+Selection = tuple[IntArray, IntArray, FloatArray, BoolArray]
+"""(attended index (W, N), number detected (W, N), LoS entry time of the attended (W, N),
+traffic in the sector (W, N))."""
 
 
 def _select_dense(
@@ -231,16 +261,28 @@ def _select_dense(
     """All pairs; per pilot the earliest (t_los, range, index) by reductions over (W, N, N-1)."""
     w_n, n = act.shape
     if n < 2:
-        return np.full((w_n, n), -1, np.int64), np.zeros((w_n, n), np.int64), np.zeros((w_n, n))
+        none = np.zeros((w_n, n), bool)
+        return (
+            np.full((w_n, n), -1, np.int64),
+            np.zeros((w_n, n), np.int64),
+            np.zeros((w_n, n)),
+            none,
+        )
     iu, ju, others, pidx, lower = _dense_tables(n)
     base = (np.arange(w_n) * n)[:, None]
     a, b = (base + iu).ravel(), (base + ju).ravel()
-    d_ab, d_ba, tk, rng2 = _pair_terms(P, V, F, a, b, p)
+    d_ab, d_ba, tk, rng2, near = _pair_terms(P, V, F, a, b, p)
     ok = act.ravel()[a] & act.ravel()[b]
     m = iu.size
-    det = np.where(
-        lower, (d_ab & ok).reshape(w_n, m)[:, pidx], (d_ba & ok).reshape(w_n, m)[:, pidx]
-    )
+
+    def per_own(x_ab: BoolArray, x_ba: BoolArray) -> BoolArray:
+        out: BoolArray = np.where(
+            lower, (x_ab & ok).reshape(w_n, m)[:, pidx], (x_ba & ok).reshape(w_n, m)[:, pidx]
+        )
+        return out
+
+    det = per_own(d_ab, d_ba)
+    traffic: BoolArray = np.asarray(per_own(near, near).any(axis=2))
     tk = np.where(det, tk.reshape(w_n, m)[:, pidx], np.inf)
     t_min = tk.min(axis=2, keepdims=True)
     cand = det & (tk == t_min)
@@ -248,7 +290,7 @@ def _select_dense(
     cand &= rk == rk.min(axis=2, keepdims=True)
     att = others[np.arange(n)[None, :], np.argmax(cand, axis=2)]
     has = det.any(axis=2)
-    return np.where(has, att, -1), det.sum(axis=2), np.where(has, t_min[..., 0], 0.0)
+    return np.where(has, att, -1), det.sum(axis=2), np.where(has, t_min[..., 0], 0.0), traffic
 
 
 def _select_pruned(
@@ -260,7 +302,7 @@ def _select_pruned(
         state.pos, state.vel, state.active, p.los_h_m, p.los_v_m, p.window_s
     )
     a, b = w0 * n + i0, w0 * n + j0
-    d_ab, d_ba, tk, rng2 = _pair_terms(P, V, F, a, b, p)
+    d_ab, d_ba, tk, rng2, _ = _pair_terms(P, V, F, a, b, p)
     own = np.concatenate([a[d_ab], b[d_ba]])
     intr = np.concatenate([j0[d_ab], i0[d_ba]])
     tk = np.concatenate([tk[d_ab], tk[d_ba]])
@@ -274,7 +316,20 @@ def _select_pruned(
     t_los = np.zeros(w_n * n)
     t_los[own_s[first]] = tk[order[first]]
     count = np.bincount(own, minlength=w_n * n).astype(np.int64)
-    return att.reshape(w_n, n), count.reshape(w_n, n), t_los.reshape(w_n, n)
+    # Traffic: the pairs now within the horizon (or the LoS cylinder) of each other.
+    reach_h, reach_v = max(p.horizon_m, p.los_h_m), max(p.horizon_m, p.los_v_m)
+    w1, i1, j1 = candidate_pairs(state.pos, state.vel, state.active, reach_h, reach_v, 0.0)
+    a1, b1 = w1 * n + i1, w1 * n + j1
+    near = _traffic_terms(P[:, b1] - P[:, a1], p)
+    traffic = np.zeros(w_n * n, bool)
+    traffic[a1[near]] = True
+    traffic[b1[near]] = True
+    return (
+        att.reshape(w_n, n),
+        count.reshape(w_n, n),
+        t_los.reshape(w_n, n),
+        traffic.reshape(w_n, n),
+    )
 
 
 def observe(
@@ -313,9 +368,9 @@ def observe(
     if method == "auto":
         method = "dense" if n <= AUTO_ALL_PAIRS_MAX_N else "pruned"
     if method == "dense":
-        att, n_det, t_los = _select_dense(P, V, F, act, p)
+        att, n_det, t_los, traffic = _select_dense(P, V, F, act, p)
     elif method == "pruned":
-        att, n_det, t_los = _select_pruned(state, P, V, F, p)
+        att, n_det, t_los, traffic = _select_pruned(state, P, V, F, p)
     else:
         raise ValueError(f"unknown method {method!r}")
 
@@ -342,6 +397,7 @@ def observe(
     cr = np.stack([V[1] * d[2] - V[2] * d[1], V[2] * d[0] - V[0] * d[2], V[0] * d[1] - V[1] * d[0]])
     beta_h = np.where(on, wrap_pi(psi - psi_d), 0.0)
     beta_v = np.where(on, theta - th_d, 0.0)
+    psi_c, th_c = state.psi_cmd.ravel(), state.theta_cmd.ravel()
 
     def sgn(x: FloatArray) -> Int8Array:
         return (np.sign(x) * (np.abs(x) > p.beta_deadband_rad)).astype(np.int8).reshape(w_n, n)
@@ -366,6 +422,10 @@ def observe(
         range_rate=z(rdot),
         t_los=z(t_los.ravel(), T_BIG),
         prev_action=np.where(act, prev, STRAIGHT).astype(np.int8),
+        traffic=(traffic & act).astype(np.int8),
+        beta_h_cmd=np.where(on, wrap_pi(psi_c - psi_d), 0.0).reshape(w_n, n),
+        beta_v_cmd=np.where(on, th_c - th_d, 0.0).reshape(w_n, n),
+        pitch_cmd=np.where(on, th_c, 0.0).reshape(w_n, n),
         observer=act.copy(),
     )
 
@@ -423,6 +483,7 @@ def observe_scalar(
     if not bool(state.active[w, i]):
         return out
     found: list[tuple[float, float, int, float, float, float, float, float, float]] = []
+    traffic = 0
     for j in range(state.n_aircraft):
         if j == i or not bool(state.active[w, j]):
             continue
@@ -442,6 +503,7 @@ def observe_scalar(
         predicted = t_in < t_out and t_in < p.window_s and t_out > 0.0
         in_sector = dist < p.horizon_m and abs(phi_h) <= p.half_angle_h_rad
         in_sector = in_sector and abs(phi_v) <= p.half_angle_v_rad
+        traffic = 1 if (los_now or dist < p.horizon_m) else traffic
         if los_now or (in_sector and rv < 0.0 and predicted):
             t_los = 0.0 if los_now else max(t_in, 0.0)
             psi_j = math.atan2(float(state.vel[w, j, 0]), float(state.vel[w, j, 1]))
@@ -460,7 +522,11 @@ def observe_scalar(
 
     out.update(beta_h=beta_h, beta_v=beta_v, sgn_beta_h=sgn(beta_h), sgn_beta_v=sgn(beta_v))
     out.update(dev_angle=math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot))
-    out.update(prev_action=int(prev_action[w, i]))
+    out.update(prev_action=int(prev_action[w, i]), traffic=traffic)
+    psi_c, th_c = float(state.psi_cmd[w, i]), float(state.theta_cmd[w, i])
+    bh_c = math.remainder(psi_c - math.atan2(d[0], d[1]), 2 * math.pi)
+    out.update(beta_h_cmd=math.pi if bh_c == -math.pi else bh_c, pitch_cmd=th_c)
+    out.update(beta_v_cmd=th_c - math.atan2(d[2], math.hypot(d[0], d[1])))
     if not found:
         return out
     t_los, dist, j, phi_h, phi_v, rate, psi_j, dz, vz = min(found)

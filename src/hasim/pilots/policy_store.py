@@ -98,6 +98,7 @@ def save_policy(policy: LevelKPolicy, path: str | Path, meta: dict[str, Any]) ->
         "transform": policy.transform,
         "goal_rule": policy.goal_rule,
         "goal_angle_rad": policy.goal_angle_rad,
+        "nav_rule": policy.nav_rule,
         "obs_params": {k: float(v) for k, v in dataclasses.asdict(policy.obs_params).items()},
     }
     save_q(policy.q, path, {**meta, **ident})
@@ -128,6 +129,8 @@ def load_policy_file(
         stored = {str(k): float(v) for k, v in dict(meta["obs_params"]).items()}
         # files written before the goal angle was stored used the sign deadband (1 deg)
         goal_angle = float(meta.get("goal_angle_rad", stored["beta_deadband_rad"]))
+        # files written before the navigation rule existed flew without it
+        nav = bool(meta.get("nav_rule", False))
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: policy sidecar lacks a valid field ({exc!r})") from None
     if level is not None and lev != level:
@@ -154,6 +157,7 @@ def load_policy_file(
         goal_rule=goal,
         transform=tra,  # type: ignore[arg-type]
         goal_angle_rad=goal_angle,
+        nav_rule=nav,
     )
 
 
@@ -199,4 +203,5 @@ def load_policy(level: int, horizon_nm: float) -> LevelKPolicy:
         goal_rule=pol.goal_rule,
         transform=pol.transform,
         goal_angle_rad=pol.goal_angle_rad,
+        nav_rule=pol.nav_rule,
     )

@@ -113,6 +113,11 @@ class TrainingConfig:
             absorbing with value 0 (Riedmiller's S+) and the trainee flies straight
             there, as the run-time policy does.
         goal_angle_rad: angle tolerance of the goal region, rad (3 deg).
+        nav_rule: the trained policy flies the navigation rule
+            (:func:`~hasim.pilots.levelk.navigation_actions`: nobody within the horizon,
+            fly the plan), in validation and in the saved file. The trainee's
+            exploration episodes do not use it: the network learns from its own
+            decisions.
         validation_n: single encounters of the fixed validation set.
         validation_seed: its seed (never used for training).
         eval_tail_s: validation runs last the last CPA time plus this, s.
@@ -145,6 +150,7 @@ class TrainingConfig:
     hint_n_equivalent: float = 100.0
     pin_goal: bool = True
     goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD
+    nav_rule: bool = True
     transform: ValueTransform = "sqrt"
     validation_n: int = 500
     validation_seed: int = 1_000_003
@@ -311,6 +317,7 @@ def train_level(
             goal_rule=config.pin_goal,
             transform=config.transform,
             goal_angle_rad=config.goal_angle_rad,
+            nav_rule=config.nav_rule,
         )
 
     goal_s: list[BoolArray] = []

@@ -56,6 +56,7 @@ __all__ = [
     "los_worlds",
     "run_episodes",
     "run_pair",
+    "vertical_offset",
 ]
 
 SelectFn = Callable[[FloatArray, BoolArray, np.random.Generator], IntArray]
@@ -317,10 +318,27 @@ def los_worlds(pair_w: IntArray, pair_i: IntArray, pair_los: IntArray, n: int) -
 @dataclass(frozen=True)
 class PairOutcome:
     """Per world: aircraft 0 lost separation with any other (W,); its mean deviation from
-    the planned track (W,), m (:class:`~hasim.sim.metrics.MetricsSummary.deviation_m`)."""
+    the planned track (W,), m (:class:`~hasim.sim.metrics.MetricsSummary.deviation_m`,
+    horizontal); its final vertical offset from the planned line (W,), m
+    (:func:`vertical_offset`)."""
 
     los: BoolArray
     deviation_m: FloatArray
+    alt_offset_m: FloatArray
+
+
+def vertical_offset(start: FloatArray, dest: FloatArray, pos: FloatArray) -> FloatArray:
+    """Height of ``pos`` above the straight line ``start`` -> ``dest``, m (positive above).
+
+    The line's height is taken at the horizontal projection of ``pos`` onto the
+    start-destination segment (clipped to the segment). Arrays (..., 3), m; -> (...).
+    """
+    d = dest[..., :2] - start[..., :2]
+    den = np.sum(d * d, axis=-1)
+    s = np.sum((pos[..., :2] - start[..., :2]) * d, axis=-1) / np.where(den > 0, den, 1.0)
+    s = np.clip(np.where(den > 0, s, 0.0), 0.0, 1.0)
+    out: FloatArray = pos[..., 2] - (start[..., 2] + s * (dest[..., 2] - start[..., 2]))
+    return out
 
 
 def run_pair(
@@ -347,9 +365,13 @@ def run_pair(
         assign = np.ones(enc.state.active.shape, np.int64)
         assign[:, 0] = 0
         pilots = PilotSet((own, other), assign)
-    m = simulate(enc.state, enc.plan, params, pilots, rng).metrics
+    res = simulate(enc.state, enc.plan, params, pilots, rng)
+    m = res.metrics
+    z_off = vertical_offset(
+        enc.state.pos[:, 0], enc.plan.final_target()[:, 0], res.final_state.pos[:, 0]
+    )
     return PairOutcome(
-        los_worlds(m.pair_w, m.pair_i, m.pair_los_events, enc.n), m.deviation_m[:, 0]
+        los_worlds(m.pair_w, m.pair_i, m.pair_los_events, enc.n), m.deviation_m[:, 0], z_off
     )
 
 

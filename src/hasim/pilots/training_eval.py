@@ -23,7 +23,7 @@ from hasim.pilots.base import PilotPolicy
 from hasim.pilots.dynamic import DynamicLevelK, LevelActor
 from hasim.pilots.levelk import Level0Policy, obs_params_for
 from hasim.pilots.training_env import Encounters, encounter_batch, run_pair
-from hasim.units import m_to_nm
+from hasim.units import m_to_ft, m_to_nm
 
 __all__ = [
     "EVAL_SEED",
@@ -66,7 +66,9 @@ def wilson_interval(k: int, n: int, z: float = _Z95) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class EvalRow:
-    """One cell of the table: LoS count, encounters, Wilson interval, own deviation (nm)."""
+    """One cell of the table: LoS count, encounters, Wilson interval, own mean horizontal
+    deviation (nm), and the median of the own aircraft's final vertical offset from its
+    planned line, |ft| (the "held pitch" limitation of docs/pilots.md)."""
 
     horizon_nm: float
     own_level: int
@@ -76,6 +78,7 @@ class EvalRow:
     ci95: tuple[float, float]
     deviation_nm: float
     own_dynamic: bool = False
+    alt_offset_ft: float = math.nan
 
     @property
     def pairing(self) -> str:
@@ -97,15 +100,18 @@ class EvalRow:
             "rate": self.rate,
             "ci95": list(self.ci95),
             "own_deviation_nm": self.deviation_nm,
+            "own_final_alt_offset_ft_median": self.alt_offset_ft,
         }
 
 
 def los_rate(
     own: PilotPolicy, other: PilotPolicy | None, enc: Encounters, seed: int = 0
-) -> tuple[int, int, float]:
-    """(LoS count, encounters, mean own deviation in nm) of ``own`` against ``other``."""
+) -> tuple[int, int, float, float]:
+    """(LoS count, encounters, mean own deviation nm, median |final vertical offset| ft)
+    of ``own`` against ``other``."""
     out = run_pair(own, other, enc, np.random.default_rng(seed))
-    return int(out.los.sum()), enc.n, float(m_to_nm(float(out.deviation_m.mean())))
+    dz = float(m_to_ft(float(np.median(np.abs(out.alt_offset_m)))))
+    return int(out.los.sum()), enc.n, float(m_to_nm(float(out.deviation_m.mean()))), dz
 
 
 def _default_loader(level: int, horizon_nm: float) -> PilotPolicy:
@@ -155,8 +161,8 @@ def evaluate_table(
             else:
                 own = get(own_l)
                 other = None if own_l == other_l else get(other_l)
-            k, m, dev = los_rate(own, other, enc)
-            row = EvalRow(float(h), own_l, other_l, k, m, wilson_interval(k, m), dev, dyn)
+            k, m, dev, dz = los_rate(own, other, enc)
+            row = EvalRow(float(h), own_l, other_l, k, m, wilson_interval(k, m), dev, dyn, dz)
             rows.append(row)
             if progress is not None:
                 progress(row)
