@@ -264,6 +264,27 @@ def test_cli_encounters(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None
         assert isinstance(res.exception, UserError), res.output
 
 
+def test_cli_generator_flags(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    from hasim.units import nm_to_m
+
+    monkeypatch.setattr(es, "default_pilot_factory", stand_in)
+    out = tmp_path / "close"
+    args = ["encounters", "--n", "30", "--horizons", "10", "--pairings", "L0vL0", "--out"]
+    flags = ["--t-cpa-s", "20-60", "--min-range-nm", "3"]
+    res = CliRunner().invoke(_app(), [*args, str(out), *flags])
+    assert res.exit_code == 0, res.output
+    doc = json.loads((out / "summary.json").read_text())
+    ep = doc["encounter_params_si"]
+    assert (ep["t_cpa_min_s"], ep["t_cpa_max_s"]) == (20.0, 60.0)
+    assert ep["min_range_m"] == pytest.approx(nm_to_m(3.0))
+    assert doc["duration_s"] <= 60.0 + 60.0 + 1.0  # latest CPA (<= 60 s, cap 240) + 60 s
+    assert "--t-cpa-s 20-60 --min-range-nm 3 --write-docs" in encounters_markdown(doc, "f.png")
+    for bad in (["--t-cpa-s", "60-20"], ["--t-cpa-s", "ninety"], ["--min-range-nm", "-1"]):
+        res = CliRunner().invoke(_app(), [*args, str(tmp_path / "bad"), *bad])
+        assert isinstance(res.exception, UserError), res.output
+        assert not (tmp_path / "bad").exists()
+
+
 def test_update_section_keeps_the_rest(tmp_path: Path) -> None:
     path = tmp_path / "results.md"
     path.write_text("# Results\n\nintro\n\n<!-- BEGIN other -->\nkeep me\n<!-- END other -->\n")

@@ -4,7 +4,7 @@
 
     hasim encounters [--n 5000] [--horizons 5,7.5,10]
         [--pairings L1vL0,L2vL1,L1vL1,L2vL2,D1vL1,D2vL2,L0vL0] [--seed S] [--out DIR]
-        [--workers N] [--write-docs] [--docs-dir docs]
+        [--t-cpa-s 90-150] [--min-range-nm 12] [--workers N] [--write-docs] [--docs-dir docs]
     hasim results-doc [--encounters DIR] [--scripted DIR] [--docs-dir docs]
 
 ``encounters`` writes ``DIR/summary.json`` (deterministic: same seed, same bytes),
@@ -18,7 +18,9 @@ on stderr, exit code 2.
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -35,6 +37,8 @@ from hasim.experiments.encounters_study import (
     write_encounter_study,
 )
 from hasim.io import UserError
+from hasim.scenarios.encounters import EncounterParams
+from hasim.units import nm_to_m
 
 __all__ = ["encounters_command", "register", "results_doc_command"]
 
@@ -46,14 +50,39 @@ def _items(flag: str, text: str) -> list[str]:
     return items
 
 
-def _config(n: int, horizons: str, pairings: str, seed: int, workers: int) -> EncounterStudyConfig:
+def _generator(t_cpa_s: str, min_range_nm: float) -> EncounterParams:
+    """The encounter distributions with the two flags applied (DESIGN 8.1 defaults)."""
+    parts = t_cpa_s.split("-")
+    try:
+        lo, hi = (float(parts[0]), float(parts[1])) if len(parts) == 2 else (math.nan, math.nan)
+    except ValueError:
+        lo = hi = math.nan
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise UserError(f"--t-cpa-s {t_cpa_s!r}: expected MIN-MAX in s, e.g. 90-150")
+    if not (math.isfinite(min_range_nm) and min_range_nm >= 0):
+        raise UserError(f"--min-range-nm {min_range_nm:g}: must be >= 0")
+    base = EncounterParams()
+    try:
+        return dataclasses.replace(
+            base, t_cpa_min_s=lo, t_cpa_max_s=hi, t_cpa_cap_s=max(base.t_cpa_cap_s, hi),
+            min_range_m=nm_to_m(min_range_nm),
+        )  # fmt: skip
+    except ValueError as exc:
+        raise UserError(f"--t-cpa-s {t_cpa_s!r}: {exc}") from None
+
+
+def _config(
+    n: int, horizons: str, pairings: str, seed: int, workers: int, params: EncounterParams
+) -> EncounterStudyConfig:
     try:
         hs = tuple(float(h) for h in _items("--horizons", horizons))
     except ValueError:
         raise UserError(f"--horizons {horizons!r}: expected numbers of nm, e.g. 5,7.5,10") from None
     try:
         ps = tuple(parse_pairing(p).name for p in _items("--pairings", pairings))
-        return EncounterStudyConfig(n=n, horizons_nm=hs, pairings=ps, seed=seed, workers=workers)
+        return EncounterStudyConfig(
+            n=n, horizons_nm=hs, pairings=ps, seed=seed, workers=workers, encounter_params=params
+        )
     except ValueError as exc:
         raise UserError(str(exc)) from None
 
@@ -84,6 +113,12 @@ def encounters_command(
     workers: Annotated[
         int, typer.Option(min=1, help="Processes over the (horizon, pairing) batches.")
     ] = 1,
+    t_cpa_s: Annotated[
+        str, typer.Option("--t-cpa-s", help="Time to the CPA at the start, MIN-MAX s.")
+    ] = "90-150",
+    min_range_nm: Annotated[
+        float, typer.Option("--min-range-nm", help="Least initial range of the intruders, nm.")
+    ] = 12.0,
     write_docs: Annotated[
         bool, typer.Option("--write-docs", help="Also update DOCS/results.md and its figure.")
     ] = False,
@@ -92,7 +127,7 @@ def encounters_command(
     ),
 ) -> None:
     """The single-encounter study (paper Fig. 5): LoS rates with the difficult share."""
-    cfg = _config(n, horizons, pairings, seed, workers)
+    cfg = _config(n, horizons, pairings, seed, workers, _generator(t_cpa_s, min_range_nm))
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a directory")
     err = Console(stderr=True)

@@ -241,13 +241,31 @@ def _same(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
     return all(a[k] == b[k] for k in _OUTCOME_KEYS)
 
 
+def _generator_flags(s: Mapping[str, Any]) -> str:
+    """The ``--t-cpa-s`` / ``--min-range-nm`` flags when the summary's generator differs
+    from the defaults (DESIGN 8.1), else ''."""
+    from hasim.scenarios.encounters import EncounterParams
+
+    ep, base = s.get("encounter_params_si", {}), EncounterParams()
+    lo, hi = ep.get("t_cpa_min_s", base.t_cpa_min_s), ep.get("t_cpa_max_s", base.t_cpa_max_s)
+    rng = ep.get("min_range_m", base.min_range_m)
+    out = ""
+    if (lo, hi) != (base.t_cpa_min_s, base.t_cpa_max_s):
+        out += f" --t-cpa-s {lo:g}-{hi:g}"
+    if rng != base.min_range_m:
+        out += f" --min-range-nm {m_to_nm(rng):g}"
+    return out
+
+
 def encounters_markdown(s: Mapping[str, Any], figure_rel: str, command: str | None = None) -> str:
     """The ``encounters`` section from a study summary (figure link relative to docs/).
 
     ``command``: what produced the summary (default: the ``hasim encounters`` command).
     """
     if command is None:
-        command = f"hasim encounters --n {s['n']} --seed {s['seed']} --write-docs"
+        command = (
+            f"hasim encounters --n {s['n']} --seed {s['seed']}{_generator_flags(s)} --write-docs"
+        )
     lines = [
         "## Single encounters (paper Fig. 5)",
         "",
