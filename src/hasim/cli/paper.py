@@ -59,7 +59,7 @@ class _Bars:
 def paper_command(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("paper"),
     quick: Annotated[
-        bool, typer.Option("--quick", help="Reduced studies (for CI, a few minutes).")
+        bool, typer.Option("--quick", help="Reduced studies (for CI, under a minute).")
     ] = False,
     n_jobs: Annotated[
         int | None,

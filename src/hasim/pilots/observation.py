@@ -28,8 +28,8 @@ Traffic (``traffic`` 1) when any other active aircraft is within the distance ho
 any direction (the sphere, not only the sector: an intruder just avoided is still known
 when it has left the field of view), conflicting or not, or in LoS now. With the
 commanded heading and pitch relative to the ideal line (``beta_h_cmd``, ``beta_v_cmd``)
-it drives the navigation rule of :mod:`hasim.pilots.levelk` (an empty sector: fly the
-plan). Neither is a network input.
+it drives the navigation rule of :mod:`hasim.pilots.levelk` (nobody within the horizon:
+fly the plan). Neither is a network input.
 
 Encounter types of the attended intruder: ``dpsi = wrap(psi_j - psi_i)`` of the
 horizontal velocities: ``|dpsi| >= enc_head_on_rad`` C#1 head-on (-1);
@@ -252,7 +252,7 @@ def _dense_tables(n: int) -> tuple[IntArray, IntArray, IntArray, IntArray, BoolA
 
 Selection = tuple[IntArray, IntArray, FloatArray, BoolArray]
 """(attended index (W, N), number detected (W, N), LoS entry time of the attended (W, N),
-traffic in the sector (W, N))."""
+traffic within the horizon (W, N))."""
 
 
 def _select_dense(
@@ -282,7 +282,7 @@ def _select_dense(
         return out
 
     det = per_own(d_ab, d_ba)
-    traffic: BoolArray = np.asarray(per_own(near, near).any(axis=2))
+    traffic: BoolArray = np.asarray((near & ok).reshape(w_n, m)[:, pidx].any(axis=2))
     tk = np.where(det, tk.reshape(w_n, m)[:, pidx], np.inf)
     t_min = tk.min(axis=2, keepdims=True)
     cand = det & (tk == t_min)

@@ -117,7 +117,10 @@ def _policies() -> str:
     return (
         "<p>The policies every study below uses, trained with NFQ as level-k among frozen "
         "level-(k-1) pilots (<code>hasim train --all</code>; docs/pilots.md). Validation: "
-        "LoS rate on the training's own validation set (not the studies' encounters).</p>"
+        "LoS rate on the training's own validation set (not the studies' encounters). "
+        "Paper Figs. 2-4 (the observation space, the eight encounter types, the dynamic "
+        "level-k pseudo-code) are diagrams of the model these pilots implement "
+        "(docs/pilots.md); they have no result to reproduce.</p>"
         f"<table>{head}{''.join(rows)}</table>"
     )
 
