@@ -98,6 +98,8 @@ FIGURES: dict[str, tuple[str, str, str]] = {
 """The four figures of paper Figs. 18-21: row figure -> (title, unit, PNG file name)."""
 SUMMARY_FIGURES: tuple[str, ...] = (
     *FIGURES,
+    "mean_vertical_deviation_ft_manned",
+    "mean_vertical_deviation_ft_uas",
     "los_events_manned_manned",
     "nmac_events_manned_uas",
     "uas_completed",

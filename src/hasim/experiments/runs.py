@@ -63,8 +63,9 @@ __all__ = [
     "with_seed",
 ]
 
-RESULTS_SCHEMA_VERSION: int = 1
-"""Version of the row layout; part of every run id, so a new layout never reuses old rows."""
+RESULTS_SCHEMA_VERSION: int = 2
+"""Version of the row layout; part of every run id, so a new layout never reuses old rows.
+2: vertical deviation figures (``mean_vertical_deviation_ft_*``)."""
 
 META_SCHEMA: bytes = b"hasim.results_schema"
 """Parquet key-value metadata key: :data:`RESULTS_SCHEMA_VERSION` of the row."""

@@ -22,7 +22,13 @@ from hasim.geometry.pruning import pairs_within
 from hasim.sim.params import SimParams
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["PAIR_TYPES", "MetricsAccumulator", "MetricsSummary", "polyline_distance"]
+__all__ = [
+    "PAIR_TYPES",
+    "MetricsAccumulator",
+    "MetricsSummary",
+    "polyline_distance",
+    "polyline_offsets",
+]
 
 PAIR_TYPES: tuple[str, ...] = ("manned_manned", "manned_uas", "uas_uas")
 """Pair type index = kind_i + kind_j (MANNED = 0, UAS = 1)."""
@@ -33,16 +39,20 @@ def _plan_polyline(plan: FlightPlan) -> FloatArray:
     return np.concatenate([plan.start[:, :, None, :], plan.waypoints], axis=2)
 
 
-def polyline_distance(p: FloatArray, verts: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Horizontal distance (m) from points to polylines and the arc length (m) of the foot.
+def polyline_offsets(p: FloatArray, verts: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Horizontal distance, foot arc length and height above the plan, all m.
+
+    The foot is the horizontally closest point of the polyline (its vertices' heights
+    interpolated linearly along each segment); the height is ``p_z`` minus the foot's.
 
     Args:
         p: (..., 3) points.
         verts: (..., K+1, 3) polyline vertices (repeated vertices give empty segments).
 
     Returns:
-        (distance, progress): the smallest horizontal distance to any segment and the
-        along-path distance from the first vertex to the closest point.
+        (distance, progress, height): the smallest horizontal distance to any segment,
+        the along-path (horizontal) distance from the first vertex to that foot, and the
+        point's height above the foot (negative below).
     """
     a = verts[..., :-1, :2]
     b = verts[..., 1:, :2]
@@ -56,12 +66,21 @@ def polyline_distance(p: FloatArray, verts: FloatArray) -> tuple[FloatArray, Flo
     d = np.sqrt(np.einsum("...k,...k->...", diff, diff))
     seg_len = np.sqrt(seg_len2)
     cum = np.concatenate([np.zeros((*seg_len.shape[:-1], 1)), np.cumsum(seg_len, -1)], -1)
-    k = np.argmin(d, axis=-1)
-    dist = np.take_along_axis(d, k[..., None], -1)[..., 0]
+    k = np.argmin(d, axis=-1)[..., None]
+    dist = np.take_along_axis(d, k, -1)[..., 0]
     prog = (
-        np.take_along_axis(cum[..., :-1], k[..., None], -1)[..., 0]
-        + np.take_along_axis(u * seg_len, k[..., None], -1)[..., 0]
+        np.take_along_axis(cum[..., :-1], k, -1)[..., 0]
+        + np.take_along_axis(u * seg_len, k, -1)[..., 0]
     )
+    za, zb = verts[..., :-1, 2], verts[..., 1:, 2]
+    z_foot = np.take_along_axis(za + u * (zb - za), k, -1)[..., 0]
+    return dist, prog, p[..., 2] - z_foot
+
+
+def polyline_distance(p: FloatArray, verts: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Horizontal distance (m) from points to polylines and the arc length (m) of the foot
+    (:func:`polyline_offsets` without the height)."""
+    dist, prog, _ = polyline_offsets(p, verts)
     return dist, prog
 
 
@@ -77,6 +96,8 @@ class MetricsSummary:
         pair_min_h_m, pair_min_v_m: (P,) their minimum horizontal / vertical separation.
         pair_los_events, pair_nmac_events: (P,) events of each tracked pair.
         deviation_m: (W, N) time-averaged horizontal distance from the plan.
+        vertical_deviation_m: (W, N) time-averaged height difference from the plan
+            (absolute, at the horizontally closest point; :func:`polyline_offsets`).
         extra_path_m: (W, N) flown distance minus progress along the plan.
         flown_m: (W, N) flown distance.
         uas_flight_time_s: (W, N) time to reach the last waypoint (NaN if not reached).
@@ -95,6 +116,7 @@ class MetricsSummary:
     pair_los_events: IntArray
     pair_nmac_events: IntArray
     deviation_m: FloatArray
+    vertical_deviation_m: FloatArray
     extra_path_m: FloatArray
     flown_m: FloatArray
     uas_flight_time_s: FloatArray
@@ -156,6 +178,7 @@ class MetricsAccumulator:
         else:
             self.sparse = _SparsePairs()
         self.dev_sum = np.zeros((w, n))
+        self.vdev_sum = np.zeros((w, n))
         self.active_time = np.zeros((w, n))
         self.flown = np.zeros((w, n))
         self.clips = np.zeros((w, n), np.int64)
@@ -221,8 +244,9 @@ class MetricsAccumulator:
         step = np.linalg.norm(state.pos - prev.pos, axis=-1)
         self.flown += np.where(moved, step, 0.0)
         self.active_time += np.where(moved, dt, 0.0)
-        dist, _ = polyline_distance(state.pos, self.verts)
+        dist, _, dz = polyline_offsets(state.pos, self.verts)
         self.dev_sum += np.where(moved, dist * dt, 0.0)
+        self.vdev_sum += np.where(moved, np.abs(dz) * dt, 0.0)
         self.clips += clipped
         self.uas_time = np.where(uas_done & np.isnan(self.uas_time), state.t, self.uas_time)
         self.update_pairs(state, dt)
@@ -255,6 +279,8 @@ class MetricsAccumulator:
             pair_los_events=pl.astype(np.int64),
             pair_nmac_events=pn.astype(np.int64),
             deviation_m=self.dev_sum / np.where(self.active_time > 0, self.active_time, 1.0),
+            vertical_deviation_m=self.vdev_sum
+            / np.where(self.active_time > 0, self.active_time, 1.0),
             extra_path_m=self.flown - prog,
             flown_m=self.flown.copy(),
             uas_flight_time_s=self.uas_time - t0,

@@ -81,6 +81,7 @@ def summarize(result: SimResult, ids: Sequence[str], world: int = 0) -> dict[str
                 "id": ident,
                 "kind": "uas" if kind[n] == UAS else "manned",
                 "deviation_nm": _num(m_to_nm(float(m.deviation_m[w, n]))),
+                "vertical_deviation_ft": _num(m_to_ft(float(m.vertical_deviation_m[w, n]))),
                 "extra_path_nm": _num(m_to_nm(float(m.extra_path_m[w, n]))),
                 "flown_nm": _num(m_to_nm(float(m.flown_m[w, n]))),
                 "uas_flight_time_s": _num(m.uas_flight_time_s[w, n]),
@@ -93,6 +94,10 @@ def summarize(result: SimResult, ids: Sequence[str], world: int = 0) -> dict[str
         mask = kind[:nn_] == code
         dev = m.deviation_m[w, :nn_][mask]
         out[f"mean_deviation_nm_{label}"] = _num(m_to_nm(float(dev.mean()))) if dev.size else None
+        vdev = m.vertical_deviation_m[w, :nn_][mask]
+        out[f"mean_vertical_deviation_ft_{label}"] = (
+            _num(m_to_ft(float(vdev.mean()))) if vdev.size else None
+        )
     ft = m.uas_flight_time_s[w, :nn_][kind[:nn_] == UAS]
     out["mean_uas_flight_time_s"] = (
         _num(float(np.mean(ft))) if ft.size and np.all(np.isfinite(ft)) else None

@@ -141,8 +141,11 @@ def _fig1(root: Path, embed: _Embedder, replays: Mapping[str, str]) -> str:
          f"{s['los_events_manned_manned']} / {s['los_events_manned_uas']} / "
          f"{s['los_events_uas_uas']}"),
         ("NMAC events", s["nmac_events"]),
-        ("mean deviation manned / UAS (nm)",
+        ("mean horizontal deviation manned / UAS (nm)",
          f"{s['mean_deviation_nm_manned']} / {s['mean_deviation_nm_uas']}"),
+        ("mean vertical deviation manned / UAS (ft)",
+         f"{s.get('mean_vertical_deviation_ft_manned')} / "
+         f"{s.get('mean_vertical_deviation_ft_uas')}"),
         ("UAS completed their plan", f"{s['uas_completed']} of {s['n_uas']}"),
         ("sim-s per wall-s", t.get("sim_s_per_wall_s", "n/a")),
     ]  # fmt: skip
