@@ -1,4 +1,11 @@
-"""Shared test helpers: building small world-batched states by hand."""
+"""Shared test helpers: building small world-batched states by hand.
+
+Hypothesis runs derandomized by default (profile ``default``): the suite is a pure
+function of the code, like every run of hasim, so CI cannot fail on a draw that a
+previous run did not make. ``pytest --hypothesis-profile=explore`` draws fresh random
+examples (and more of them) to look for new counterexamples; add any it finds as an
+``@example``.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from hasim.dynamics.state import (
     MANNED,
@@ -14,6 +22,10 @@ from hasim.dynamics.state import (
     FlightPlan,
     heading_pitch_to_velocity,
 )
+
+settings.register_profile("default", derandomize=True)
+settings.register_profile("explore", derandomize=False, max_examples=500)
+settings.load_profile("default")
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 """The read-only ``shared/`` folder beside the checkout (oracles, data, baselines)."""

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hasim.saa import (
@@ -61,6 +61,7 @@ def test_target_straight_above_or_here_is_finite() -> None:
     st.floats(0.0, 50.0),
     st.floats(0.0, 50.0),
 )
+@example((0.0, 6.103515625e-05, 499.0), (0.0, 0.0, 0.0), 2.0, 0.0, 2.0)  # nearly vertical
 def test_guidance_properties(
     p: tuple[float, float, float],
     t: tuple[float, float, float],
@@ -81,7 +82,11 @@ def test_guidance_properties(
         assert v[0] * d[0] + v[1] * d[1] >= 0.0
         free = speed * d[2] / np.linalg.norm(d)
         if -descent < free < climb:
-            np.testing.assert_allclose(v, speed * d / np.linalg.norm(d), rtol=1e-9, atol=1e-9)
+            # the horizontal speed is sqrt(s^2 - v_z^2): nearly vertical, it keeps only
+            # half the digits (absolute error up to s * sqrt(2 eps), about 2e-8 s)
+            np.testing.assert_allclose(
+                v, speed * d / np.linalg.norm(d), rtol=1e-9, atol=1e-7 * speed
+            )
 
 
 def _plan(points: list[list[float]], kmax: int = 3) -> tuple[np.ndarray, np.ndarray]:
