@@ -112,6 +112,20 @@ def test_manifest_has_every_stage(paper_dir: Path) -> None:
     assert m["stages"]["responsibility"]["runs"] == 2 * 3 * 3
     assert m["stages"]["responsibility"]["failed"] == 0
     assert m["environment"]["code_version"]["hasim"]
+    assert m["report_missing_figures"] == []
+
+
+def test_a_missing_figure_is_marked_and_listed(paper_dir: Path, tmp_path: Path) -> None:
+    import shutil
+
+    from hasim.viz.report import render_report
+
+    copy = tmp_path / "p"
+    shutil.copytree(paper_dir, copy)
+    (copy / "encounters" / "fig5.png").unlink()
+    page, missing = render_report(copy, _load(copy / MANIFEST_FILE))
+    assert missing == ["encounters/fig5.png"]
+    assert page.count('class="missing"') == 1 and "missing figure: encounters/fig5.png" in page
 
 
 def test_bad_out_dir_exit_2_nothing_written(tmp_path: Path, capsys: Any) -> None:

@@ -8,6 +8,7 @@ line on stderr, exit code 2, nothing written.
 
 from __future__ import annotations
 
+import json
 import shlex
 import sys
 from pathlib import Path
@@ -69,7 +70,7 @@ def paper_command(
     """Run every study of the paper and write DIR/report.html (figures beside the paper's)."""
     from hasim.cli.main import print_error
     from hasim.cli.sweep import EXIT_ABORTED
-    from hasim.experiments.paper import paper_plan, run_paper
+    from hasim.experiments.paper import MANIFEST_FILE, paper_plan, run_paper
     from hasim.experiments.sweep import SweepAborted
 
     err, console = Console(stderr=True), Console()
@@ -84,6 +85,9 @@ def paper_command(
     finally:
         bars.stop()
     console.print(f"report -> {report}", highlight=False)
+    missing = json.loads((report.parent / MANIFEST_FILE).read_text("utf-8"))
+    for rel in missing.get("report_missing_figures", []):
+        err.print(f"warning: the report has no figure {rel} (a stage wrote none)", highlight=False)
 
 
 def register(app: typer.Typer) -> None:

@@ -311,7 +311,8 @@ def run_paper(
     """Run every stage into ``out`` and write the report (module docstring).
 
     ``paper.json`` is rewritten after each stage, so an interrupted run shows what it
-    finished. Returns the path of ``report.html``.
+    finished; at the end it lists the figures the report could not find
+    (``report_missing_figures``, normally empty). Returns the path of ``report.html``.
 
     Raises:
         UserError: a bad output directory or missing trained policies (before any stage
@@ -346,4 +347,7 @@ def run_paper(
         progress.finished(name, wall, describe_stage(name, info))
     manifest["total_wall_s"] = round(time.perf_counter() - t_all, 3)
     _write_manifest(root, manifest)
-    return write_report(root, manifest)
+    report, missing = write_report(root, manifest)
+    manifest["report_missing_figures"] = missing
+    _write_manifest(root, manifest)
+    return report

@@ -288,11 +288,12 @@ def render_report(root: Path, manifest: Mapping[str, Any]) -> tuple[str, list[st
     return page, embed.missing
 
 
-def write_report(root: Path, manifest: Mapping[str, Any]) -> Path:
-    """Write ``root/report.html`` atomically; returns its path."""
+def write_report(root: Path, manifest: Mapping[str, Any]) -> tuple[Path, list[str]]:
+    """Write ``root/report.html`` atomically; returns its path and the figures that were
+    missing (relative paths; each is marked in the page)."""
     from hasim.experiments.paper import REPORT_FILE
 
-    page, _ = render_report(Path(root), manifest)
+    page, missing = render_report(Path(root), manifest)
     path = Path(root) / REPORT_FILE
     atomic_write_text(path, page)
-    return path
+    return path, missing
