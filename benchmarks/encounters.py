@@ -40,22 +40,16 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
-from hasim.dynamics.state import AircraftState
 from hasim.experiments.encounters_study import (
     DEFAULT_PAIRINGS,
     EncounterStudyConfig,
     PilotFactory,
     run_encounter_study,
 )
-from hasim.pilots.actions import DOWN, STRAIGHT, UP
-from hasim.pilots.base import DecisionContext, PilotPolicy
+from hasim.pilots.base import PilotPolicy
 from hasim.pilots.level0 import Level0
-from hasim.pilots.observation import ObservationParams
 from hasim.pilots.registry import PilotSpec, PilotUnavailableError, get_pilot
-from hasim.types import Int8Array
-from hasim.units import nm_to_m
+from hasim.pilots.rules import VerticalRule
 
 BLUESKY_STATED_MS: float = 213.0
 """BlueSky 1.1.1 pairwise Monte Carlo, ms per 300 s encounter (baselines/bluesky/README.md)."""
@@ -65,27 +59,10 @@ AIM_S: float = 10.0
 """Issue 5: one horizon and pairing of 5000 encounters, labelling included, in < 10 s."""
 
 
-class _VerticalRule:
-    """Stand-in pilot: pitch away from a detected intruder, else straight."""
-
-    name = "vertical-rule"
-
-    def __init__(self, horizon_nm: float) -> None:
-        self.obs = ObservationParams(horizon_m=nm_to_m(horizon_nm))
-
-    def reset(self, state: AircraftState) -> None:
-        """No memory."""
-
-    def decide(self, ctx: DecisionContext) -> Int8Array:
-        """Down when the intruder is above the flight path, up otherwise."""
-        o = ctx.observation(self.obs)
-        return np.where(o.status == 1, np.where(o.phi_v > 0, DOWN, UP), STRAIGHT).astype(np.int8)
-
-
 def _stand_in(spec: PilotSpec) -> PilotPolicy:
     if spec.name == "level0":
         return Level0()
-    return _VerticalRule(spec.horizon_nm or 10.0)
+    return VerticalRule(spec.horizon_nm or 10.0)
 
 
 def run_bluesky_pairwise(python: Path, n: int, seed: int) -> float:

@@ -22,7 +22,6 @@ from typer.testing import CliRunner
 
 import hasim.experiments.encounters_study as es
 from hasim.cli import encounters as enc_cli
-from hasim.dynamics.state import AircraftState
 from hasim.experiments.encounters_study import (
     EncounterStudyConfig,
     EncounterStudyResult,
@@ -42,34 +41,14 @@ from hasim.experiments.results_doc import (
 )
 from hasim.experiments.stats import bootstrap_mean_interval, mean_interval, wilson_interval
 from hasim.io import UserError
-from hasim.pilots.actions import DOWN, STRAIGHT, UP
-from hasim.pilots.base import DecisionContext, PilotPolicy
+from hasim.pilots.base import PilotPolicy
 from hasim.pilots.level0 import Level0
-from hasim.pilots.observation import ObservationParams
 from hasim.pilots.registry import PilotSpec, PilotUnavailableError, get_pilot
+from hasim.pilots.rules import VerticalRule
 from hasim.scenarios.encounters import generate_encounters
-from hasim.types import Int8Array
 from hasim.units import nm_to_m
 
 N_SMALL = 300
-
-
-class VerticalRule:
-    """Stand-in pilot: on a detected conflict pitch away from the intruder, else straight."""
-
-    name = "vertical-rule"
-
-    def __init__(self, horizon_nm: float) -> None:
-        self.obs = ObservationParams(horizon_m=nm_to_m(horizon_nm))
-
-    def reset(self, state: AircraftState) -> None:
-        """No memory."""
-
-    def decide(self, ctx: DecisionContext) -> Int8Array:
-        """Down when the attended intruder is above the flight path, up otherwise."""
-        o = ctx.observation(self.obs)
-        act = np.where(o.phi_v > 0, DOWN, UP)
-        return np.where(o.status == 1, act, STRAIGHT).astype(np.int8)
 
 
 def stand_in(spec: PilotSpec) -> PilotPolicy:
@@ -265,7 +244,6 @@ def test_cli_encounters(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None
 
 
 def test_cli_generator_flags(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    from hasim.units import nm_to_m
 
     monkeypatch.setattr(es, "default_pilot_factory", stand_in)
     out = tmp_path / "close"

@@ -21,11 +21,12 @@ from matplotlib.image import imread
 from hasim.dynamics.state import AircraftState
 from hasim.experiments.results_doc import scripted_markdown, write_scripted_docs
 from hasim.experiments.scripted import CASES, SCENARIOS, run_scripted, scripted_config
-from hasim.pilots.actions import DOWN, STRAIGHT, UP
+from hasim.pilots.actions import STRAIGHT
 from hasim.pilots.base import DecisionContext, PilotPolicy, PilotSet
 from hasim.pilots.level0 import Level0
 from hasim.pilots.observation import ObservationParams, observe
 from hasim.pilots.registry import PilotSpec
+from hasim.pilots.rules import VerticalRule
 from hasim.scenarios.build import build_scenario
 from hasim.scenarios.loader import apply_overrides, load_scenario
 from hasim.sim.engine import simulate
@@ -34,23 +35,6 @@ from hasim.units import FPM, FT, NM, nm_to_m
 from hasim.viz.replay import build_replay
 
 S1, S2 = SCENARIOS
-
-
-class VerticalRule:
-    """Stand-in pilot: pitch away from a detected intruder, else straight."""
-
-    name = "vertical-rule"
-
-    def __init__(self, horizon_nm: float) -> None:
-        self.obs = ObservationParams(horizon_m=nm_to_m(horizon_nm))
-
-    def reset(self, state: AircraftState) -> None:
-        """No memory."""
-
-    def decide(self, ctx: DecisionContext) -> Int8Array:
-        """Down when the intruder is above the flight path, up otherwise."""
-        o = ctx.observation(self.obs)
-        return np.where(o.status == 1, np.where(o.phi_v > 0, DOWN, UP), STRAIGHT).astype(np.int8)
 
 
 class SwitchingRule(VerticalRule):

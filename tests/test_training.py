@@ -306,16 +306,6 @@ def test_evaluate_table_dynamic_row_equals_a_direct_run() -> None:
     assert (rows[1].los, rows[1].n, rows[1].deviation_nm, rows[1].alt_offset_ft) == (k, m, dev, dz)
 
 
-def test_vertical_offset_worked_values() -> None:
-    from hasim.pilots.training_env import vertical_offset
-
-    start = np.array([0.0, 0.0, 1000.0])
-    dest = np.array([10000.0, 0.0, 2000.0])
-    pos = np.array([[5000.0, 300.0, 1800.0], [-50.0, 0.0, 900.0], [20000.0, 0.0, 2500.0]])
-    # halfway: line at 1500 m; before the start: clipped to 1000 m; past the end: 2000 m
-    np.testing.assert_allclose(vertical_offset(start, dest, pos), [300.0, -100.0, 500.0])
-
-
 def _cli() -> typer.Typer:
     app = typer.Typer()
 

@@ -28,6 +28,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
+from hasim.cli.options import DOCS_DIR, DocsDirOption, WriteDocsOption
 from hasim.experiments.encounters_study import (
     DEFAULT_PAIRINGS,
     SUMMARY_FILE,
@@ -119,12 +120,8 @@ def encounters_command(
     min_range_nm: Annotated[
         float, typer.Option("--min-range-nm", help="Least initial range of the intruders, nm.")
     ] = 12.0,
-    write_docs: Annotated[
-        bool, typer.Option("--write-docs", help="Also update DOCS/results.md and its figure.")
-    ] = False,
-    docs_dir: Annotated[Path, typer.Option("--docs-dir", help="The docs directory.")] = Path(
-        "docs"
-    ),
+    write_docs: WriteDocsOption = False,
+    docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
     """The single-encounter study (paper Fig. 5): LoS rates with the difficult share."""
     cfg = _config(n, horizons, pairings, seed, workers, _generator(t_cpa_s, min_range_nm))
@@ -174,9 +171,7 @@ def results_doc_command(
         Path | None, typer.Option(help="Directory of `hasim encounters`.")
     ] = None,
     scripted: Annotated[Path | None, typer.Option(help="Directory of `hasim scripted`.")] = None,
-    docs_dir: Annotated[Path, typer.Option("--docs-dir", help="The docs directory.")] = Path(
-        "docs"
-    ),
+    docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
     """Rewrite the encounters / scripted sections of DOCS/results.md from study outputs."""
     from hasim.experiments.results_doc import write_encounters_docs, write_scripted_docs

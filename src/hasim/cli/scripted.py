@@ -16,6 +16,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn
 
+from hasim.cli.options import DOCS_DIR, DocsDirOption, WriteDocsOption
 from hasim.io import UserError
 
 __all__ = ["register", "scripted_command"]
@@ -25,12 +26,8 @@ def scripted_command(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path(
         "scripted_study"
     ),
-    write_docs: Annotated[
-        bool, typer.Option("--write-docs", help="Also update DOCS/results.md and its figures.")
-    ] = False,
-    docs_dir: Annotated[Path, typer.Option("--docs-dir", help="The docs directory.")] = Path(
-        "docs"
-    ),
+    write_docs: WriteDocsOption = False,
+    docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
     """Scripted encounters 1 and 2 in four cases: trajectories, distances, summary."""
     from hasim.experiments.scripted import run_scripted

@@ -29,6 +29,7 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 
+from hasim.cli.options import DOCS_DIR, DocsDirOption, WriteDocsOption
 from hasim.experiments.backends import BACKENDS
 from hasim.experiments.sweep import SweepAborted, SweepError, parse_seeds
 from hasim.io import UserError
@@ -98,12 +99,8 @@ def responsibility_command(
     force: Annotated[
         bool, typer.Option("--force", help="Replace the spec of a DIR holding another study.")
     ] = False,
-    write_docs: Annotated[
-        bool, typer.Option("--write-docs", help="Also update DOCS/results.md and its figures.")
-    ] = False,
-    docs_dir: Annotated[Path, typer.Option("--docs-dir", help="The docs directory.")] = Path(
-        "docs"
-    ),
+    write_docs: WriteDocsOption = False,
+    docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
     """{manned, shared, uas} x resolvers x seeds, then paper Figs. 18-21, summary.json, table."""
     from hasim.cli.main import EXIT_USER_ERROR, print_error

@@ -290,14 +290,6 @@ def describe_stage(name: str, info: dict[str, Any]) -> str:
     return f"{len(info.get('pages', {}))} pages"
 
 
-def _plan_doc(plan: PaperPlan) -> dict[str, Any]:
-    doc = asdict(plan)
-    doc["horizons_nm"] = list(plan.horizons_nm)
-    doc["responsibility_seeds"] = list(plan.responsibility_seeds)
-    doc["resolvers"] = list(plan.resolvers)
-    return doc
-
-
 def _write_manifest(out: Path, manifest: dict[str, Any]) -> None:
     atomic_write_text(out / MANIFEST_FILE, json.dumps(manifest, indent=2, allow_nan=False) + "\n")
 
@@ -330,7 +322,7 @@ def run_paper(
     manifest: dict[str, Any] = {
         "format": "hasim-paper/1",
         "command": command,
-        "plan": _plan_doc(plan),
+        "plan": asdict(plan),
         "environment": _environment(),
         "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "stages": {},

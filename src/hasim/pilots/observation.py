@@ -274,14 +274,9 @@ def _select_dense(
     d_ab, d_ba, tk, rng2, near = _pair_terms(P, V, F, a, b, p)
     ok = act.ravel()[a] & act.ravel()[b]
     m = iu.size
-
-    def per_own(x_ab: BoolArray, x_ba: BoolArray) -> BoolArray:
-        out: BoolArray = np.where(
-            lower, (x_ab & ok).reshape(w_n, m)[:, pidx], (x_ba & ok).reshape(w_n, m)[:, pidx]
-        )
-        return out
-
-    det = per_own(d_ab, d_ba)
+    det = np.where(
+        lower, (d_ab & ok).reshape(w_n, m)[:, pidx], (d_ba & ok).reshape(w_n, m)[:, pidx]
+    )
     traffic: BoolArray = np.asarray((near & ok).reshape(w_n, m)[:, pidx].any(axis=2))
     tk = np.where(det, tk.reshape(w_n, m)[:, pidx], np.inf)
     t_min = tk.min(axis=2, keepdims=True)

@@ -41,6 +41,7 @@ from hasim.pilots.observation import Observation, ObservationParams, observe
 from hasim.pilots.reward import N_COMPONENTS, RewardParams, reward_components
 from hasim.scenarios.encounters import EncounterParams, generate_encounters
 from hasim.sim.engine import simulate
+from hasim.sim.metrics import polyline_offsets
 from hasim.sim.params import SimParams
 from hasim.types import BoolArray, FloatArray, Int8Array, IntArray
 
@@ -56,7 +57,6 @@ __all__ = [
     "los_worlds",
     "run_episodes",
     "run_pair",
-    "vertical_offset",
 ]
 
 SelectFn = Callable[[FloatArray, BoolArray, np.random.Generator], IntArray]
@@ -319,26 +319,12 @@ def los_worlds(pair_w: IntArray, pair_i: IntArray, pair_los: IntArray, n: int) -
 class PairOutcome:
     """Per world: aircraft 0 lost separation with any other (W,); its mean deviation from
     the planned track (W,), m (:class:`~hasim.sim.metrics.MetricsSummary.deviation_m`,
-    horizontal); its final vertical offset from the planned line (W,), m
-    (:func:`vertical_offset`)."""
+    horizontal); its final height above its planned line (W,), m
+    (:func:`hasim.sim.metrics.polyline_offsets`)."""
 
     los: BoolArray
     deviation_m: FloatArray
     alt_offset_m: FloatArray
-
-
-def vertical_offset(start: FloatArray, dest: FloatArray, pos: FloatArray) -> FloatArray:
-    """Height of ``pos`` above the straight line ``start`` -> ``dest``, m (positive above).
-
-    The line's height is taken at the horizontal projection of ``pos`` onto the
-    start-destination segment (clipped to the segment). Arrays (..., 3), m; -> (...).
-    """
-    d = dest[..., :2] - start[..., :2]
-    den = np.sum(d * d, axis=-1)
-    s = np.sum((pos[..., :2] - start[..., :2]) * d, axis=-1) / np.where(den > 0, den, 1.0)
-    s = np.clip(np.where(den > 0, s, 0.0), 0.0, 1.0)
-    out: FloatArray = pos[..., 2] - (start[..., 2] + s * (dest[..., 2] - start[..., 2]))
-    return out
 
 
 def run_pair(
@@ -367,9 +353,8 @@ def run_pair(
         pilots = PilotSet((own, other), assign)
     res = simulate(enc.state, enc.plan, params, pilots, rng)
     m = res.metrics
-    z_off = vertical_offset(
-        enc.state.pos[:, 0], enc.plan.final_target()[:, 0], res.final_state.pos[:, 0]
-    )
+    line = np.stack([enc.state.pos[:, 0], enc.plan.final_target()[:, 0]], axis=1)
+    _, _, z_off = polyline_offsets(res.final_state.pos[:, 0], line)
     return PairOutcome(
         los_worlds(m.pair_w, m.pair_i, m.pair_los_events, enc.n), m.deviation_m[:, 0], z_off
     )
