@@ -1,6 +1,6 @@
 """Benchmark: the single-encounter study (paper Fig. 5) in encounters per second (issue 5).
 
-Runs :func:`hasim.experiments.encounters_study.run_encounter_study` in this process
+Runs :func:`hasim.studies.encounters.study.run_encounter_study` in this process
 (``workers = 1``) for ``--n`` encounters (default 5000) per (horizon, pairing) and prints
 
 * per horizon: the difficult labelling time (once per horizon, shared by its pairings);
@@ -40,16 +40,16 @@ import tempfile
 import time
 from pathlib import Path
 
-from hasim.experiments.encounters_study import (
+from hasim.pilots.base import PilotPolicy
+from hasim.pilots.level0 import Level0
+from hasim.pilots.registry import PilotSpec, PilotUnavailableError, get_pilot
+from hasim.pilots.rules import VerticalRule
+from hasim.studies.encounters.study import (
     DEFAULT_PAIRINGS,
     EncounterStudyConfig,
     PilotFactory,
     run_encounter_study,
 )
-from hasim.pilots.base import PilotPolicy
-from hasim.pilots.level0 import Level0
-from hasim.pilots.registry import PilotSpec, PilotUnavailableError, get_pilot
-from hasim.pilots.rules import VerticalRule
 
 BLUESKY_STATED_MS: float = 213.0
 """BlueSky 1.1.1 pairwise Monte Carlo, ms per 300 s encounter (baselines/bluesky/README.md)."""

@@ -1,7 +1,7 @@
 """The navigation rule's effect, measured: `python benchmarks/nav_rule.py [--n 2000]`.
 
 Flies the evaluation encounters of ``hasim train --evaluate`` (seed
-``hasim.pilots.training_eval.EVAL_SEED``) with the shipped level-1 and level-2 policies
+``hasim.pilots.training.evaluate.EVAL_SEED``) with the shipped level-1 and level-2 policies
 as shipped (navigation rule on) and with the same networks without it, for L1 vs L0,
 L2 vs L1, L1 vs L1 and L2 vs L2 at 5, 7.5 and 10 nm, and prints per cell the LoS
 counts, the number of encounters whose LoS outcome differs, and the median final
@@ -15,12 +15,12 @@ import argparse
 
 import numpy as np
 
-from hasim.pilots._blas import limit_blas_threads
 from hasim.pilots.base import PilotPolicy
 from hasim.pilots.levelk import Level0Policy, LevelKPolicy, obs_params_for
 from hasim.pilots.policy_store import load_policy
-from hasim.pilots.training_env import PairOutcome, encounter_batch, run_pair
-from hasim.pilots.training_eval import EVAL_SEED
+from hasim.pilots.training.blas import limit_blas_threads
+from hasim.pilots.training.env import PairOutcome, encounter_batch, run_pair
+from hasim.pilots.training.evaluate import EVAL_SEED
 from hasim.units import m_to_ft, m_to_nm
 
 

@@ -1,6 +1,6 @@
 """LoS table of the level-k policies (issue 3 closing figures): `python benchmarks/pilots_eval.py`.
 
-Flies 2000 single encounters (seed ``hasim.pilots.training_eval.EVAL_SEED``, never used
+Flies 2000 single encounters (seed ``hasim.pilots.training.evaluate.EVAL_SEED``, never used
 in training or validation) for L0 vs L0, L1 vs L0, L2 vs L1, L1 vs L1 and L2 vs L2 at
 5, 7.5 and 10 nm, and prints the LoS rates with 95% Wilson intervals as a Markdown
 table. ``--dir DIR`` evaluates the policies of DIR instead of the shipped ones;
@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hasim.pilots._blas import limit_blas_threads
 from hasim.pilots.policy_store import load_policy_file, policy_filename
-from hasim.pilots.training_eval import EVAL_SEED, EvalRow, evaluate_table
+from hasim.pilots.training.blas import limit_blas_threads
+from hasim.pilots.training.evaluate import EVAL_SEED, EvalRow, evaluate_table
 
 
 def main() -> None:

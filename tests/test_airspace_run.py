@@ -20,15 +20,15 @@ from typer.testing import CliRunner
 
 from hasim.cli import airspace as airspace_cli
 from hasim.cli import study as study_cli
-from hasim.cli.run import run_scenario
 from hasim.dynamics.state import MANNED, UAS
-from hasim.experiments.airspace import (
+from hasim.runner.rundir import run_scenario
+from hasim.scenarios.loader import parse_scenario
+from hasim.studies.airspace.run import (
     auto_duration_s,
     expand,
     parse_airspace_run,
     trained_pilots_available,
 )
-from hasim.scenarios.loader import parse_scenario
 from hasim.viz.airspace_plot import highest_uas, plot_airspace
 
 TRAINED = trained_pilots_available()

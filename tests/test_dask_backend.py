@@ -21,8 +21,8 @@ from typing import Any
 import pyarrow.parquet as pq
 import pytest
 
-from hasim.experiments import BackendError, RunOutcome, run_sweep
-from hasim.experiments.backends import THREAD_VARS, check_backend
+from hasim.runner import BackendError, RunOutcome, run_sweep
+from hasim.runner.backends import THREAD_VARS, check_backend
 from hasim.scenarios.loader import load_scenario
 from hasim.scenarios.schema import ScenarioConfig
 

@@ -1,4 +1,7 @@
-"""The "difficult to resolve" oracle (issue 5; hasim.experiments.difficult, docs/difficult.md)."""
+"""The "difficult to resolve" oracle (issue 5; docs/difficult.md).
+
+Under test: :mod:`hasim.studies.encounters.difficult` and its search.
+"""
 
 from __future__ import annotations
 
@@ -13,8 +16,16 @@ from conftest import make_plan, make_state
 from hasim.dynamics.integrate import step_dynamics
 from hasim.dynamics.params import DynamicsParams
 from hasim.dynamics.state import AircraftState, FlightPlan
-from hasim.experiments import difficult as D
-from hasim.experiments.difficult import (
+from hasim.pilots.actions import N_ACTIONS, STRAIGHT, apply_actions
+from hasim.pilots.base import DecisionContext, PilotSet
+from hasim.pilots.level0 import Level0
+from hasim.pilots.observation import ObservationParams, observe
+from hasim.scenarios.encounters import EncounterSet, generate_encounters
+from hasim.sim.engine import simulate
+from hasim.sim.params import SimParams
+from hasim.studies.encounters import difficult as D
+from hasim.studies.encounters import search as S
+from hasim.studies.encounters.difficult import (
     ESCAPE,
     HOPELESS,
     LOS_FIRST,
@@ -24,13 +35,6 @@ from hasim.experiments.difficult import (
     difficult_mask,
     label_difficult,
 )
-from hasim.pilots.actions import N_ACTIONS, STRAIGHT, apply_actions
-from hasim.pilots.base import DecisionContext, PilotSet
-from hasim.pilots.level0 import Level0
-from hasim.pilots.observation import ObservationParams, observe
-from hasim.scenarios.encounters import EncounterSet, generate_encounters
-from hasim.sim.engine import simulate
-from hasim.sim.params import SimParams
 from hasim.types import Int8Array
 from hasim.units import FT, KT, NM, deg_to_rad, nm_to_m
 
@@ -318,7 +322,7 @@ def test_deviation_and_altitude_bounds_hold_for_random_continuations() -> None:
     room = np.minimum(base.pos[..., 2] - DYN.floor_m, DYN.ceiling_m - base.pos[..., 2]).min(axis=1)
     base = _take(base, np.nonzero(room > 50.0 * 45.0)[0])  # no altitude-box clip in 40 s
     th_max = DYN.max_pitch_rad
-    dhat = D._dev_table(SearchParams(), DYN, th_max, 40)
+    dhat = S.deviation_table(SearchParams(), DYN, th_max, 40)
     n_rep = 8
     reps = np.repeat(np.arange(base.n_worlds), n_rep)
     cont = _take(base, reps)
@@ -378,10 +382,10 @@ def _near_conflict_nodes(n: int, seed: int) -> AircraftState:
 @pytest.mark.parametrize("near", [False, True])
 def test_far_field_certificate_is_never_wrong(near: bool) -> None:
     s = _near_conflict_nodes(3000, 21) if near else _random_nodes(3000, 21)
-    c = D._Ctx(
+    c = S.SearchContext(
         SearchParams(), DYN, math.exp(-0.05), math.exp(-0.1), 0.0, np.zeros(1), DYN.max_pitch_rad
     )
-    cert = D._far_safe(D._Nodes.from_state(s), c) & ~_los_now(s)
+    cert = S.far_safe(S.Nodes.from_state(s), c) & ~_los_now(s)
     assert 0.05 < cert.mean() < 0.95
     x = _take(s, np.nonzero(cert)[0])
     for _ in range(900):

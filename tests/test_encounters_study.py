@@ -1,4 +1,4 @@
-"""The single-encounter study of paper Fig. 5 (issue 5; hasim.experiments.encounters_study).
+"""The single-encounter study of paper Fig. 5 (issue 5; hasim.studies.encounters.study).
 
 A small study (300 encounters, 10 nm, L0 vs L0 and L1 vs L0) runs in the default suite:
 with a stand-in level-1 rule always, with the shipped trained level-1 policy when it can
@@ -20,32 +20,31 @@ import typer
 from matplotlib.image import imread
 from typer.testing import CliRunner
 
-import hasim.experiments.encounters_study as es
+import hasim.studies.encounters.study as es
 from hasim.cli import encounters as enc_cli
-from hasim.experiments.encounters_study import (
-    EncounterStudyConfig,
-    EncounterStudyResult,
-    encounters_table,
-    parse_pairing,
-    run_encounter_study,
-    study_duration_s,
-    study_summary,
-    summary_text,
-    write_encounter_study,
-)
-from hasim.experiments.results_doc import (
-    PAPER,
-    compare_rate,
-    encounters_markdown,
-    update_section,
-)
-from hasim.experiments.stats import bootstrap_mean_interval, mean_interval, wilson_interval
 from hasim.io import UserError
 from hasim.pilots.base import PilotPolicy
 from hasim.pilots.level0 import Level0
 from hasim.pilots.registry import PilotSpec, PilotUnavailableError, get_pilot
 from hasim.pilots.rules import VerticalRule
 from hasim.scenarios.encounters import generate_encounters
+from hasim.stats import bootstrap_mean_interval, mean_interval, wilson_interval
+from hasim.studies.encounters.difficult import REASON_NAMES
+from hasim.studies.encounters.docs import PAPER, encounters_markdown
+from hasim.studies.encounters.study import (
+    EncounterStudyConfig,
+    EncounterStudyResult,
+    parse_pairing,
+    run_encounter_study,
+    study_duration_s,
+)
+from hasim.studies.encounters.summary import (
+    encounters_table,
+    study_summary,
+    summary_text,
+    write_encounter_study,
+)
+from hasim.studies.results_doc import compare_rate, update_section
 from hasim.units import nm_to_m
 
 N_SMALL = 300
@@ -208,7 +207,7 @@ def test_outputs(
         assert [t["encounter"][k] for k in sel] == list(range(N_SMALL))
     hmd = np.asarray(t["hmd_nm"][:N_SMALL])
     assert np.all((hmd >= 0) & (hmd <= 5.0))
-    assert set(t["difficult_reason"]) <= set(es.REASON_NAMES)
+    assert set(t["difficult_reason"]) <= set(REASON_NAMES)
     img = imread(paths["fig5.png"])
     assert img.shape[:2] == (500, 1000)  # FIG5_SIZE_IN x DPI
     assert np.ptp(img[..., :3]) > 0.5  # not a single colour

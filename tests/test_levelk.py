@@ -13,19 +13,20 @@ from hasim.dynamics.state import AircraftState, FlightPlan
 from hasim.pilots.actions import LEFT, N_ACTIONS, STRAIGHT
 from hasim.pilots.base import DecisionContext, PilotPolicy
 from hasim.pilots.encoding import OBSERVATION_SPEC_VERSION
-from hasim.pilots.levelk import Level0Policy, LevelKPolicy, level_policy, obs_params_for
+from hasim.pilots.levelk import Level0Policy, LevelKPolicy, obs_params_for
 from hasim.pilots.mlp import MLP, QFunction, Scaling
 from hasim.pilots.observation import observe
 from hasim.pilots.policy_store import (
     SHIPPED_HORIZONS_NM,
     SHIPPED_LEVELS,
     available_policies,
+    level_policy,
     load_policy,
     load_policy_file,
     policies_dir,
     policy_filename,
 )
-from hasim.pilots.training_env import encounter_batch, run_pair
+from hasim.pilots.training.env import encounter_batch, run_pair
 from hasim.units import nm_to_m
 
 SIX = [(k, h) for k in SHIPPED_LEVELS for h in SHIPPED_HORIZONS_NM]

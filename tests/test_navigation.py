@@ -27,7 +27,7 @@ from hasim.pilots.levelk import (
 from hasim.pilots.mlp import MLP, QFunction, Scaling
 from hasim.pilots.observation import Observation, observe
 from hasim.pilots.policy_store import load_policy, load_policy_file, policies_dir, policy_filename
-from hasim.pilots.training_env import encounter_batch, run_pair
+from hasim.pilots.training.env import encounter_batch, run_pair
 from test_observation import random_worlds, scene
 
 D2R = math.pi / 180.0

@@ -10,7 +10,7 @@ import pytest
 
 from hasim.pilots.actions import ACTION_CODES, STRAIGHT
 from hasim.pilots.mlp import MLP, QFunction, Scaling, q_scale_for
-from hasim.pilots.nfq import (
+from hasim.pilots.training.nfq import (
     EnvStep,
     ExplorationSchedule,
     HintToGoal,
@@ -23,7 +23,7 @@ from hasim.pilots.nfq import (
     nfq_iteration,
     sign15_hint_to_goal,
 )
-from hasim.pilots.rprop import RpropConfig, train
+from hasim.pilots.training.rprop import RpropConfig, train
 
 GAMMA = 0.95
 

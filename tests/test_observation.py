@@ -25,12 +25,8 @@ from hasim.pilots.encoding import (
     encode,
     encode_all_actions,
 )
-from hasim.pilots.observation import (
-    Observation,
-    ObservationParams,
-    observe,
-    observe_scalar,
-)
+from hasim.pilots.observation import Observation, ObservationParams, observe
+from hasim.pilots.observation_reference import observe_scalar
 from hasim.units import FT, NM
 
 D2R = math.pi / 180.0

@@ -18,7 +18,8 @@ from hasim.cli.importer import register
 from hasim.geometry.frames import EARTH_MEAN_RADIUS_M, great_circle_destination, latlon_to_local
 from hasim.io import UserError
 from hasim.scenarios import build_scenario, load_scenario
-from hasim.scenarios.opensky import REQUIRED_COLUMNS, import_opensky
+from hasim.scenarios.opensky import import_opensky
+from hasim.scenarios.statevectors import REQUIRED_COLUMNS
 from hasim.units import FPM, FT, KT, NM
 
 if not any(g.name == "import" for g in cli_main.app.registered_groups):

@@ -14,10 +14,10 @@ import pytest
 from matplotlib import image as mpimg
 
 from hasim.cli.main import main
-from hasim.experiments.paper import MANIFEST_FILE, REPORT_FILE, STAGES
-from hasim.experiments.responsibility_report import FIGURES
+from hasim.studies.paper.report import SECTIONS
+from hasim.studies.paper.run import MANIFEST_FILE, REPORT_FILE, STAGES
+from hasim.studies.responsibility.report import FIGURES
 from hasim.viz.mdhtml import inline, markdown_to_html
-from hasim.viz.report import SECTIONS
 
 
 def _run(argv: list[str]) -> int:
@@ -118,7 +118,7 @@ def test_manifest_has_every_stage(paper_dir: Path) -> None:
 def test_a_missing_figure_is_marked_and_listed(paper_dir: Path, tmp_path: Path) -> None:
     import shutil
 
-    from hasim.viz.report import render_report
+    from hasim.studies.paper.report import render_report
 
     copy = tmp_path / "p"
     shutil.copytree(paper_dir, copy)

@@ -22,8 +22,8 @@ from hypothesis import strategies as st
 
 from browser.synth import in_los_flags, synthetic_tracks, write_synthetic_run, write_tracks
 from hasim.cli.main import main
-from hasim.cli.run import run_scenario
 from hasim.io import UserError
+from hasim.runner.rundir import run_scenario
 from hasim.scenarios import apply_overrides, example_path, load_scenario, resolved_config_toml
 from hasim.units import FT, NM, m_to_ft, mps_to_fpm, mps_to_kt
 from hasim.viz import build_replay, select_frames

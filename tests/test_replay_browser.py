@@ -29,7 +29,7 @@ import pytest
 
 from browser.cdp import CHROMIUM, Chromium, Page
 from browser.synth import write_synthetic_run
-from hasim.cli.run import run_scenario
+from hasim.runner.rundir import run_scenario
 from hasim.scenarios import apply_overrides, example_path, load_scenario, resolved_config_toml
 from hasim.units import NM, m_to_ft, mps_to_fpm, mps_to_kt
 from hasim.viz import build_replay

@@ -20,35 +20,34 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hasim.dynamics.state import MANNED
-from hasim.experiments.airspace import (
+from hasim.runner.results import FigureStats
+from hasim.runner.runs import RunSpec, execute_run, get_run_kind, run_id
+from hasim.scenarios.build import build_scenario
+from hasim.scenarios.loader import ScenarioError, parse_scenario
+from hasim.sim.engine import simulate
+from hasim.sim.metrics import polyline_distance
+from hasim.sim.recorder import ParquetRecorder
+from hasim.studies.airspace.levels import MODES, LevelMix, apply_mode, assign_levels, level_counts
+from hasim.studies.airspace.run import (
     AirspaceRunConfig,
     expand,
     parse_airspace_run,
     simulate_airspace,
     trained_pilots_available,
 )
-from hasim.experiments.responsibility import (
+from hasim.studies.responsibility.claims import (
     CLAIMS,
-    MODES,
-    LevelMix,
-    apply_mode,
-    assign_levels,
+    combine,
     compare_less,
     evaluate_claims,
-    level_counts,
     paired_verdict,
+)
+from hasim.studies.responsibility.report import write_responsibility_docs
+from hasim.studies.responsibility.study import (
     plan_responsibility,
     run_responsibility_study,
     study_base_config,
 )
-from hasim.experiments.responsibility_report import combine, write_responsibility_docs
-from hasim.experiments.results import FigureStats
-from hasim.experiments.runs import RunSpec, execute_run, get_run_kind, run_id
-from hasim.scenarios.build import build_scenario
-from hasim.scenarios.loader import ScenarioError, parse_scenario
-from hasim.sim.engine import simulate
-from hasim.sim.metrics import polyline_distance
-from hasim.sim.recorder import ParquetRecorder
 from hasim.units import NM, m_to_nm
 
 TRAINED = trained_pilots_available()

@@ -10,7 +10,7 @@ import pytest
 from conftest import make_plan, make_state
 from hasim.dynamics.state import AircraftState, heading_pitch_to_velocity
 from hasim.pilots.observation import observe
-from hasim.pilots.reward import (
+from hasim.pilots.training.reward import (
     COMPONENT_NAMES,
     RewardParams,
     RewardWeights,

@@ -9,8 +9,8 @@ from pathlib import Path
 import pyarrow as pa
 import pytest
 
-from hasim.experiments.results import mean_interval
-from hasim.experiments.runs import (
+from hasim.runner.results import mean_interval
+from hasim.runner.runs import (
     META_PARAMS,
     META_SCHEMA,
     RESULTS_SCHEMA_VERSION,
@@ -93,7 +93,7 @@ def test_any_change_gives_another_id(cfg: ScenarioConfig) -> None:
 
 
 def test_id_covers_the_results_schema(cfg: ScenarioConfig, monkeypatch: pytest.MonkeyPatch) -> None:
-    import hasim.experiments.runs as runs
+    import hasim.runner.runs as runs
 
     before = run_id(cfg, 0)
     monkeypatch.setattr(runs, "RESULTS_SCHEMA_VERSION", RESULTS_SCHEMA_VERSION + 1)

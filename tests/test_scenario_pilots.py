@@ -313,7 +313,7 @@ def test_hasim_run_with_stand_in_policies(
 def random_policy_files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
     """Real LevelKPolicy files (random networks) in a temporary "shipped" directory.
 
-    Exercises the real chain registry -> levelk.level_policy -> policy_store without
+    Exercises the real chain registry -> policy_store.level_policy without
     trained weights; the policy store's per-process cache is cleared on both sides.
     """
     ps = pytest.importorskip("hasim.pilots.policy_store")

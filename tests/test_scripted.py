@@ -1,4 +1,4 @@
-"""The paper's two scripted encounters (issue 5; hasim.experiments.scripted, paper IV-A).
+"""The paper's two scripted encounters (issue 5; hasim.studies.scripted.study, paper IV-A).
 
 Geometry against the paper's numbers, the reasons for our two choices (999 ft, 500 kt)
 as properties of straight flight, and the full run with stand-in pilots: summary, run
@@ -19,8 +19,6 @@ import pytest
 from matplotlib.image import imread
 
 from hasim.dynamics.state import AircraftState
-from hasim.experiments.results_doc import scripted_markdown, write_scripted_docs
-from hasim.experiments.scripted import CASES, SCENARIOS, run_scripted, scripted_config
 from hasim.pilots.actions import STRAIGHT
 from hasim.pilots.base import DecisionContext, PilotPolicy, PilotSet
 from hasim.pilots.level0 import Level0
@@ -30,6 +28,8 @@ from hasim.pilots.rules import VerticalRule
 from hasim.scenarios.build import build_scenario
 from hasim.scenarios.loader import apply_overrides, load_scenario
 from hasim.sim.engine import simulate
+from hasim.studies.scripted.docs import scripted_markdown, write_scripted_docs
+from hasim.studies.scripted.study import CASES, SCENARIOS, run_scripted, scripted_config
 from hasim.types import Int8Array
 from hasim.units import FPM, FT, NM, nm_to_m
 from hasim.viz.replay import build_replay

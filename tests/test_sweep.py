@@ -14,12 +14,12 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-import hasim.experiments.runs as runs
+import hasim.runner.runs as runs
 from hasim.cli import results as results_cli
 from hasim.cli import sweep as sweep_cli
-from hasim.experiments import parse_seeds, parse_set, plan_sweep, run_sweep
-from hasim.experiments.results import aggregate
-from hasim.experiments.sweep import SweepError
+from hasim.runner import parse_seeds, parse_set, plan_sweep, run_sweep
+from hasim.runner.results import aggregate
+from hasim.runner.sweep import SweepError
 from hasim.scenarios.loader import load_scenario
 from hasim.scenarios.schema import ScenarioConfig
 
@@ -348,7 +348,7 @@ def test_results_command_formats(scen: Path, tmp_path: Path) -> None:
 
 
 def test_workers_pin_blas_and_openmp_threads(monkeypatch: pytest.MonkeyPatch) -> None:
-    from hasim.experiments.backends import THREAD_VARS, parallel_map, pin_threads
+    from hasim.runner.backends import THREAD_VARS, parallel_map, pin_threads
 
     # loky workers start with every variable at 1 (inner_max_num_threads=1) ...
     assert list(parallel_map(os.getenv, ["OMP_NUM_THREADS"] * 2, n_jobs=2)) == ["1", "1"]

@@ -23,8 +23,8 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from hasim.experiments import plan_sweep, run_sweep
-from hasim.experiments.results import aggregate
+from hasim.runner import plan_sweep, run_sweep
+from hasim.runner.results import aggregate
 from hasim.scenarios.loader import load_scenario
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")

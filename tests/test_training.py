@@ -25,20 +25,20 @@ from hasim.pilots.levelk import (
     value_untransform,
 )
 from hasim.pilots.mlp import MLP, QFunction, Scaling
-from hasim.pilots.nfq import TransitionStore
 from hasim.pilots.policy_store import load_policy_file
-from hasim.pilots.reward import reward_components
-from hasim.pilots.rprop import RpropConfig
-from hasim.pilots.training import Checkpoint, TrainingConfig, best_checkpoint, train_level
-from hasim.pilots.training_env import (
+from hasim.pilots.training.env import (
     Encounters,
     ExploringRecorder,
     encounter_batch,
     epsilon_select,
 )
-from hasim.pilots.training_eval import wilson_interval
-from hasim.pilots.training_nfq import build_index, fitted_q_iteration
+from hasim.pilots.training.fqi import build_index, fitted_q_iteration
+from hasim.pilots.training.nfq import TransitionStore
+from hasim.pilots.training.reward import reward_components
+from hasim.pilots.training.rprop import RpropConfig
+from hasim.pilots.training.trainer import Checkpoint, TrainingConfig, best_checkpoint, train_level
 from hasim.scenarios.encounters import EncounterParams
+from hasim.stats import wilson_interval
 from hasim.types import BoolArray, FloatArray, IntArray
 from hasim.units import NM
 
@@ -290,8 +290,8 @@ def test_wilson_interval_matches_scipy() -> None:
 
 def test_evaluate_table_dynamic_row_equals_a_direct_run() -> None:
     from hasim.pilots.registry import get_pilot
-    from hasim.pilots.training_env import encounter_batch
-    from hasim.pilots.training_eval import EVAL_SEED, evaluate_table, los_rate
+    from hasim.pilots.training.env import encounter_batch
+    from hasim.pilots.training.evaluate import EVAL_SEED, evaluate_table, los_rate
 
     rows = evaluate_table(horizons_nm=(10.0,), n=40, pairings=((1, 1), (1, 1, True)))
     assert [r.pairing for r in rows] == ["L1 vs L1", "D1 vs L1"]

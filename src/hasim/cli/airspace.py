@@ -6,16 +6,12 @@
         [--resolver fasano] [--pilots trained|level0] [--duration-s X] [--out DIR] \\
         [--record-every-s 10] [--snapshot-s T] [--force] [--json]
 
-``RUN.toml`` holds the fields of :class:`hasim.experiments.airspace.AirspaceRunConfig`
+``RUN.toml`` holds the fields of :class:`hasim.studies.airspace.run.AirspaceRunConfig`
 (``mode``, ``resolver``, ``duration_s``, ``pilots``, ``[levels]``, ``[traffic]`` ...);
-flags override it. Writes, atomically and only when the run finished:
-
-* ``DIR/config.toml``: the resolved scenario of the run (traffic, pilots, ``[saa]``,
-  ``[sim]`` with the engine seed), runnable by ``hasim run`` and read by ``hasim replay``;
-* ``DIR/airspace.toml``: the resolved run config (and the seed, as a comment);
-* ``DIR/summary.json``: the DESIGN 7 metrics, level counts and timings;
-* ``DIR/trajectories.parquet``: with ``--record-every-s`` (or ``record_every_s``);
-* ``DIR/airspace.png``: the plan view (paper Fig. 1) at ``--snapshot-s`` (default 0).
+flags override it. Writes the run directory of
+:func:`hasim.studies.airspace.rundir.run_airspace` (``config.toml``, ``airspace.toml``,
+``summary.json``, ``airspace.png`` at ``--snapshot-s``, trajectories with
+``--record-every-s``), atomically and only when the run finished.
 
 Bad input prints one line and exits with code 2, writing nothing.
 """
@@ -23,26 +19,20 @@ Bad input prints one line and exits with code 2, writing nothing.
 from __future__ import annotations
 
 import json
-import math
-import os
 import tomllib
-from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-from hasim.experiments.airspace import AirspaceRunConfig, expand, parse_airspace_run
+from hasim.cli.common import fail, step_progress
 from hasim.io import UserError
-from hasim.io.atomic import atomic_dir
 from hasim.scenarios.loader import ScenarioError
-from hasim.scenarios.tomlw import dumps, resolved_config_toml
+from hasim.studies.airspace.run import AirspaceRunConfig, parse_airspace_run
+from hasim.studies.airspace.rundir import run_airspace
 
-__all__ = ["airspace_command", "load_run_config", "register", "run_airspace"]
-
-PLOT_FILE = "airspace.png"
+__all__ = ["airspace_command", "load_run_config", "register"]
 
 
 def load_run_config(
@@ -84,95 +74,6 @@ _FLAGS = {
     "duration_s": "--duration-s",
     "record_every_s": "--record-every-s",
 }
-
-
-def _check_out(out: Path, force: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out {out}: exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise UserError(f"--out {out}: directory exists and is not empty (use --force)")
-    ancestor = next((p for p in (out.absolute(), *out.absolute().parents) if p.exists()), None)
-    if ancestor is None or not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
-        raise UserError(f"--out {out}: cannot create or write it (check the parent directory)")
-
-
-def _check_snapshot(t: float, duration: float, period: float) -> None:
-    k = t / period
-    if not (math.isfinite(t) and 0.0 <= t <= duration + 1e-9) or abs(k - round(k)) > 1e-9:
-        raise UserError(
-            f"--snapshot-s {t:g}: must lie in [0, {duration:g}] s and be a whole multiple "
-            f"of {period:g} s (the recording period, else dt_s)"
-        )
-
-
-def run_airspace(
-    cfg: AirspaceRunConfig,
-    seed: int,
-    out: Path,
-    *,
-    snapshot_s: float = 0.0,
-    force: bool = False,
-    progress: Callable[[int, int], None] | None = None,
-) -> dict[str, Any]:
-    """Simulate one crowded-airspace run and write its directory (module docstring).
-
-    Raises:
-        UserError: a bad seed, snapshot time or output directory, or trained pilots
-            that cannot be loaded; nothing is written then.
-    """
-    from hasim.experiments.airspace import simulate_airspace, trained_pilots_available
-    from hasim.scenarios.build import build_scenario
-    from hasim.viz.airspace_plot import plot_airspace
-
-    if seed < 0:
-        raise UserError(f"--seed {seed}: must be >= 0")
-    if cfg.pilots == "trained" and not trained_pilots_available(cfg.levels.horizon_nm):
-        raise UserError(
-            "the trained level-k policies are not available (hasim.pilots.registry); "
-            "use --pilots level0 for the level-0 stand-in"
-        )
-    exp = expand(cfg, seed)
-    sim = exp.scenario.sim
-    _check_snapshot(snapshot_s, sim.duration_s, sim.record_every_s or sim.dt_s)
-    build_scenario(exp.scenario)  # loads the pilots: fails here, before anything is written
-    out = Path(out)
-    _check_out(out, force)
-    record = sim.record_every_s is not None
-    try:
-        with atomic_dir(out, overwrite=force) as tmp:
-            res = simulate_airspace(
-                cfg,
-                seed,
-                trajectory_path=tmp / "trajectories.parquet" if record else None,
-                snapshot_s=snapshot_s,
-                progress=progress,
-                expanded=exp,
-            )
-            (tmp / "config.toml").write_text(resolved_config_toml(exp.scenario), "utf-8")
-            head = f"Resolved hasim airspace run config; seed {seed} (docs/responsibility.md)."
-            run_doc = cfg.model_dump(mode="json", exclude_none=True)
-            (tmp / "airspace.toml").write_text(dumps(run_doc, header=head), "utf-8")
-            text = json.dumps(res.summary, indent=2, allow_nan=False) + "\n"
-            (tmp / "summary.json").write_text(text, "utf-8")
-            snap, b = res.snapshot, res.built
-            assert snap is not None  # asked for with snapshot_s
-            plot_airspace(
-                tmp / PLOT_FILE, snap.pos, snap.kind, snap.active, b.plan.start[0],
-                b.plan.waypoints[0], b.plan.n_waypoints[0],
-                (b.params.box.x_max_m, b.params.box.y_max_m), t_s=snap.t_s,
-                title=f"{exp.scenario.name}: plan view at t = {snap.t_s:g} s (synthetic traffic)",
-                ids=b.ids,
-            )  # fmt: skip
-    except (FileExistsError, NotADirectoryError, PermissionError) as exc:
-        raise UserError(f"--out {out}: {exc.strerror or exc}") from None
-    return res.summary
-
-
-def _fail(exc: UserError) -> typer.Exit:
-    from hasim.cli.main import EXIT_USER_ERROR, print_error
-
-    print_error(str(exc))
-    return typer.Exit(EXIT_USER_ERROR)
 
 
 def airspace_command(
@@ -217,24 +118,12 @@ def airspace_command(
     try:
         cfg = load_run_config(config, overrides)
         target = out or Path(f"airspace_{cfg.mode}_{cfg.resolver}_seed{seed}")
-        if err.is_terminal:
-            with Progress(
-                TextColumn("[bold]simulating"), BarColumn(),
-                TextColumn("{task.completed}/{task.total} steps"), TimeRemainingColumn(),
-                console=err, transient=True,
-            ) as bar:  # fmt: skip
-                task = bar.add_task("sim", total=None)
-
-                def tick(done: int, total: int) -> None:
-                    bar.update(task, completed=done, total=total)
-
-                summary = run_airspace(
-                    cfg, seed, target, snapshot_s=snapshot_s, force=force, progress=tick
-                )
-        else:
-            summary = run_airspace(cfg, seed, target, snapshot_s=snapshot_s, force=force)
+        with step_progress(err) as tick:
+            summary = run_airspace(
+                cfg, seed, target, snapshot_s=snapshot_s, force=force, progress=tick
+            )
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     if json_out:
         typer.echo(json.dumps(summary, indent=2, allow_nan=False))
         return

@@ -9,9 +9,9 @@
 
 ``encounters`` writes ``DIR/summary.json`` (deterministic: same seed, same bytes),
 ``DIR/encounters.parquet``, ``DIR/fig5.png`` and ``DIR/timings.json`` (wall time per
-stage); :mod:`hasim.experiments.encounters_study`. ``--write-docs`` also copies the
+stage); :mod:`hasim.studies.encounters.study`. ``--write-docs`` also copies the
 figure to ``DOCS/figures/`` and rewrites the ``encounters`` section of
-``DOCS/results.md`` (:mod:`hasim.experiments.results_doc`). ``results-doc`` rewrites the
+``DOCS/results.md`` (:mod:`hasim.studies.results_doc`). ``results-doc`` rewrites the
 sections from existing study directories without running anything. Bad input: one line
 on stderr, exit code 2.
 """
@@ -19,26 +19,27 @@ on stderr, exit code 2.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
 from hasim.cli.options import DOCS_DIR, DocsDirOption, WriteDocsOption
-from hasim.experiments.encounters_study import (
+from hasim.io import UserError
+from hasim.scenarios.encounters import EncounterParams
+from hasim.studies.encounters.docs import write_encounters_docs
+from hasim.studies.encounters.study import (
     DEFAULT_PAIRINGS,
-    SUMMARY_FILE,
     EncounterStudyConfig,
     parse_pairing,
     run_encounter_study,
-    write_encounter_study,
 )
-from hasim.io import UserError
-from hasim.scenarios.encounters import EncounterParams
+from hasim.studies.encounters.summary import write_encounter_study
+from hasim.studies.results_doc import read_summary
+from hasim.studies.scripted.docs import write_scripted_docs
 from hasim.units import nm_to_m
 
 __all__ = ["encounters_command", "register", "results_doc_command"]
@@ -86,17 +87,6 @@ def _config(
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
-
-
-def _load_summary(study_dir: Path) -> dict[str, Any]:
-    path = Path(study_dir) / SUMMARY_FILE
-    try:
-        doc: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UserError(f"{study_dir}: no {SUMMARY_FILE} (run the study first)") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise UserError(f"{path}: {exc}") from None
-    return doc
 
 
 def encounters_command(
@@ -150,7 +140,7 @@ def encounters_command(
         result = run_encounter_study(cfg, progress=tick)
     paths = write_encounter_study(result, out)
     console = Console()
-    summary = _load_summary(out)
+    summary = read_summary(out)
     for h in cfg.horizons_nm:
         d = summary["difficult"][f"{h:g}"]
         rates = ", ".join(
@@ -160,8 +150,6 @@ def encounters_command(
         console.print(f"{h:g} nm: difficult {100 * (d['rate'] or 0):.1f}%; LoS {rates}")
     console.print(f"{result.timings_s['total']:.1f} s -> {paths['summary.json'].parent}")
     if write_docs:
-        from hasim.experiments.results_doc import write_encounters_docs
-
         doc = write_encounters_docs(summary, docs_dir)
         console.print(f"updated {doc}")
 
@@ -174,15 +162,13 @@ def results_doc_command(
     docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
     """Rewrite the encounters / scripted sections of DOCS/results.md from study outputs."""
-    from hasim.experiments.results_doc import write_encounters_docs, write_scripted_docs
-
     if encounters is None and scripted is None:
         raise UserError("results-doc: give --encounters DIR and/or --scripted DIR")
     if encounters is not None:
-        path = write_encounters_docs(_load_summary(encounters), docs_dir)
+        path = write_encounters_docs(read_summary(encounters), docs_dir)
         Console().print(f"encounters section -> {path}")
     if scripted is not None:
-        path = write_scripted_docs(_load_summary(scripted), scripted, docs_dir)
+        path = write_scripted_docs(read_summary(scripted), scripted, docs_dir)
         Console().print(f"scripted section -> {path}")
 
 

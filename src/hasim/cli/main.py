@@ -11,8 +11,6 @@ from collections.abc import Sequence
 from typing import Annotated
 
 import typer
-from rich.console import Console
-from rich.text import Text
 
 from hasim import __version__
 from hasim.cli import airspace as airspace_cli
@@ -25,13 +23,11 @@ from hasim.cli import scripted as scripted_cli
 from hasim.cli import study as study_cli
 from hasim.cli import sweep as sweep_cli
 from hasim.cli import train as train_cli
+from hasim.cli.common import EXIT_USER_ERROR, print_error
 from hasim.cli.run import run_command
 from hasim.io import UserError
 
-__all__ = ["EXIT_USER_ERROR", "app", "main"]
-
-EXIT_USER_ERROR: int = 2
-"""Exit code of a user mistake (as click uses for usage errors)."""
+__all__ = ["app", "main"]
 
 app = typer.Typer(
     name="hasim",
@@ -71,13 +67,6 @@ scripted_cli.register(app)
 airspace_cli.register(app)
 study_cli.register(app)
 paper_cli.register(app)
-
-
-def print_error(message: str) -> None:
-    """Print ``error: <message>`` as exactly one line on stderr."""
-    console = Console(stderr=True, soft_wrap=True, highlight=False)
-    one_line = " ".join(message.split())
-    console.print(Text("error: ", style="bold red") + Text(one_line))
 
 
 def main(argv: Sequence[str] | None = None) -> None:

@@ -1,8 +1,8 @@
 """``hasim paper [--out DIR] [--quick] [--n-jobs N]``: reproduce the paper into a report.
 
 Runs every study of the paper from the shipped policies (encounters, scripted,
-airspace, responsibility, replays; :mod:`hasim.experiments.paper`) with a progress bar
-per stage, then writes ``DIR/report.html`` (:mod:`hasim.viz.report`). Bad input: one
+airspace, responsibility, replays; :mod:`hasim.studies.paper.run`) with a progress bar
+per stage, then writes ``DIR/report.html`` (:mod:`hasim.studies.paper.report`). Bad input: one
 line on stderr, exit code 2, nothing written.
 """
 
@@ -22,7 +22,7 @@ __all__ = ["paper_command", "register"]
 
 
 class _Bars:
-    """:class:`hasim.experiments.paper.PaperProgress` on a rich console."""
+    """:class:`hasim.studies.paper.run.PaperProgress` on a rich console."""
 
     def __init__(self, err: Console, out: Console) -> None:
         self.err, self.out = err, out
@@ -68,10 +68,9 @@ def paper_command(
     ] = None,
 ) -> None:
     """Run every study of the paper and write DIR/report.html (figures beside the paper's)."""
-    from hasim.cli.main import print_error
-    from hasim.cli.sweep import EXIT_ABORTED
-    from hasim.experiments.paper import MANIFEST_FILE, paper_plan, run_paper
-    from hasim.experiments.sweep import SweepAborted
+    from hasim.cli.common import EXIT_ABORTED, fail
+    from hasim.runner.sweep import SweepAborted
+    from hasim.studies.paper.run import MANIFEST_FILE, paper_plan, run_paper
 
     err, console = Console(stderr=True), Console()
     bars = _Bars(err, console)
@@ -80,8 +79,7 @@ def paper_command(
         report = run_paper(out, paper_plan(quick, n_jobs), progress=bars, command=command)
     except SweepAborted as exc:
         bars.stop()
-        print_error(f"{exc} (rerun the same command to resume)")
-        raise typer.Exit(EXIT_ABORTED) from None
+        raise fail(f"{exc} (rerun the same command to resume)", EXIT_ABORTED) from None
     finally:
         bars.stop()
     console.print(f"report -> {report}", highlight=False)

@@ -2,7 +2,7 @@
 
 For every combination of the swept parameters: runs complete, failed and pending,
 and for every scalar figure its mean and 95% Student-t interval
-(:mod:`hasim.experiments.results`). ``json`` and ``csv`` go to stdout.
+(:mod:`hasim.runner.results`). ``json`` and ``csv`` go to stdout.
 """
 
 from __future__ import annotations
@@ -14,8 +14,9 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from hasim.experiments.results import aggregate, to_csv, to_json, to_rich_table
+from hasim.cli.common import fail
 from hasim.io import UserError
+from hasim.runner.results import aggregate, to_csv, to_json, to_rich_table
 
 __all__ = ["Format", "register", "results_command"]
 
@@ -41,10 +42,7 @@ def results_command(
         wanted = [f.strip() for f in figures.split(",") if f.strip()] if figures else None
         groups = aggregate(study, wanted)
     except UserError as exc:
-        from hasim.cli.main import EXIT_USER_ERROR, print_error
-
-        print_error(str(exc))
-        raise typer.Exit(EXIT_USER_ERROR) from None
+        raise fail(exc) from None
     if fmt is Format.json:
         typer.echo(to_json(groups), nl=False)
     elif fmt is Format.csv:

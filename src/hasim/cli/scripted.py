@@ -3,7 +3,7 @@
 Paper IV-A, Figs. 6-17; DESIGN 8.2, 9.2. Eight runs (two scenarios x four cases), each
 in ``DIR/<scenario>_<case>/`` in the layout of ``hasim run`` (so ``hasim replay`` works on
 it), the figures ``DIR/*.png`` and ``DIR/summary.json``
-(:func:`hasim.experiments.scripted.run_scripted`). ``--write-docs`` copies the figures to
+(:func:`hasim.studies.scripted.study.run_scripted`). ``--write-docs`` copies the figures to
 ``DOCS/figures/`` and rewrites the ``scripted`` section of ``DOCS/results.md``.
 """
 
@@ -30,7 +30,7 @@ def scripted_command(
     docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
     """Scripted encounters 1 and 2 in four cases: trajectories, distances, summary."""
-    from hasim.experiments.scripted import run_scripted
+    from hasim.studies.scripted.study import run_scripted
 
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a directory")
@@ -58,7 +58,7 @@ def scripted_command(
             )
     console.print(f"-> {out}")
     if write_docs:
-        from hasim.experiments.results_doc import write_scripted_docs
+        from hasim.studies.scripted.docs import write_scripted_docs
 
         console.print(f"updated {write_scripted_docs(doc, out, docs_dir)}")
 

@@ -10,7 +10,7 @@
 {manned, shared, uas} x resolvers x seeds through the study runner (resumable: a rerun
 into DIR skips complete runs), then ``DIR/fig18..fig21*.png`` (paper Figs. 18-21),
 ``DIR/summary.json`` and ``DIR/responsibility_table.md``
-(:func:`hasim.experiments.responsibility.run_responsibility_study`). ``--quick`` is
+(:func:`hasim.studies.responsibility.study.run_responsibility_study`). ``--quick`` is
 the small version for tests and CI (2 seeds, 300 s, 40 manned aircraft, short UAS
 plans). ``--write-docs`` also writes the ``responsibility`` section of
 ``DOCS/results.md`` and copies the figures to ``DOCS/figures/``. Exit codes as
@@ -29,10 +29,11 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 
+from hasim.cli.common import EXIT_ABORTED, SweepBar, fail, print_study_summary
 from hasim.cli.options import DOCS_DIR, DocsDirOption, WriteDocsOption
-from hasim.experiments.backends import BACKENDS
-from hasim.experiments.sweep import SweepAborted, SweepError, parse_seeds
 from hasim.io import UserError
+from hasim.runner.backends import BACKENDS
+from hasim.runner.sweep import SweepAborted, SweepError, parse_seeds
 
 __all__ = ["register", "responsibility_command", "study_app"]
 
@@ -103,15 +104,13 @@ def responsibility_command(
     docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
     """{manned, shared, uas} x resolvers x seeds, then paper Figs. 18-21, summary.json, table."""
-    from hasim.cli.main import EXIT_USER_ERROR, print_error
-    from hasim.cli.sweep import EXIT_ABORTED, _Bar, _report
-    from hasim.experiments.responsibility import run_responsibility_study
-    from hasim.experiments.responsibility_report import resolver_label
+    from hasim.studies.responsibility.claims import resolver_label
+    from hasim.studies.responsibility.study import run_responsibility_study
 
     err = Console(stderr=True)
     try:
         seed_list = parse_seeds(seeds) if seeds is not None else None
-        bar = _Bar(err)
+        bar = SweepBar(err)
         try:
             res = run_responsibility_study(
                 out,
@@ -132,13 +131,11 @@ def responsibility_command(
         finally:
             bar.stop()
     except UserError as exc:
-        print_error(str(exc))
-        raise typer.Exit(EXIT_USER_ERROR) from None
+        raise fail(exc) from None
     except SweepAborted as exc:
-        print_error(str(exc))
-        raise typer.Exit(EXIT_ABORTED) from None
+        raise fail(str(exc), EXIT_ABORTED) from None
     console = Console()
-    _report(console, res.run)
+    print_study_summary(console, res.run)
     for c in res.claims:
         label = resolver_label(c.resolver)
         console.print(
@@ -149,7 +146,7 @@ def responsibility_command(
         )
     console.print(f"figures, summary.json, {res.table_path.name} -> {out}", highlight=False)
     if write_docs:
-        from hasim.experiments.responsibility_report import write_responsibility_docs
+        from hasim.studies.responsibility.report import write_responsibility_docs
 
         doc = write_responsibility_docs(out, docs_dir)
         console.print(f"updated {doc}", highlight=False)

@@ -1,7 +1,7 @@
 """``hasim sweep SCENARIO.toml --set PATH=V1,V2 --seeds 0-99 --out DIR`` (DESIGN 9-11).
 
 The cartesian product of every ``--set`` times the seeds, each run written
-atomically into ``DIR`` by the worker that ran it (:mod:`hasim.experiments.study`);
+atomically into ``DIR`` by the worker that ran it (:mod:`hasim.runner.study`);
 a rerun into the same ``DIR`` skips the runs already complete and retries the
 failed ones. Exit code 0 when the sweep finished, even with failed runs (their
 count is printed and each is recorded in ``DIR/failed/<id>.json``); 1 when the
@@ -16,109 +16,19 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    ProgressColumn,
-    Task,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-from rich.text import Text
 
-from hasim.experiments.backends import BACKENDS
-from hasim.experiments.study import RunOutcome
-from hasim.experiments.sweep import (
-    StudySummary,
+from hasim.cli.common import EXIT_ABORTED, SweepBar, fail, print_study_summary
+from hasim.io import UserError
+from hasim.runner.backends import BACKENDS
+from hasim.runner.sweep import (
     SweepAborted,
     SweepError,
     parse_seeds,
     parse_set,
     run_sweep,
 )
-from hasim.io import UserError
 
-__all__ = ["EXIT_ABORTED", "register", "sweep_command"]
-
-EXIT_ABORTED: int = 1
-"""Exit code of a sweep the backend stopped (a worker died): rerunning it resumes."""
-
-
-def _fail(exc: UserError) -> typer.Exit:
-    """Print the one-line error as ``hasim`` does and return the exit (code 2)."""
-    from hasim.cli.main import EXIT_USER_ERROR, print_error
-
-    print_error(str(exc))
-    return typer.Exit(EXIT_USER_ERROR)
-
-
-class _RateColumn(ProgressColumn):
-    """Runs per second since the sweep started."""
-
-    def render(self, task: Task) -> Text:
-        elapsed = task.elapsed or 0.0
-        rate = task.completed / elapsed if elapsed > 0 else 0.0
-        return Text(f"{rate:.2f} runs/s", style="progress.data.speed")
-
-
-class _Bar:
-    """:class:`~hasim.experiments.sweep.SweepObserver` drawing a rich progress bar."""
-
-    def __init__(self, console: Console) -> None:
-        self.console = console
-        self.progress = Progress(
-            TextColumn("[bold]sweep"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("[red]{task.fields[failed]} failed"),
-            _RateColumn(),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=console,
-        )
-        self.task = self.progress.add_task("sweep", total=None, failed=0, start=False)
-        self.failed = 0
-        self.live = False
-
-    def start(self, total: int, skipped: int) -> None:
-        if skipped:
-            self.console.print(f"{skipped} runs already complete: skipped")
-        self.progress.update(self.task, total=total)
-        self.progress.start_task(self.task)
-        self.progress.start()
-        self.live = True
-
-    def stop(self) -> None:
-        """End the live display (when it was started)."""
-        if self.live:
-            self.progress.stop()
-            self.live = False
-
-    def advance(self, outcome: RunOutcome) -> None:
-        if not outcome.ok:
-            self.failed += 1
-        self.progress.update(self.task, advance=1, failed=self.failed)
-
-
-def _report(console: Console, s: StudySummary) -> None:
-    line = (
-        f"{s.n_runs} runs: {s.n_skipped} already complete, {s.n_done} done, "
-        f"{s.n_failed} failed in {s.elapsed_s:.1f} s"
-    )
-    console.print(line, highlight=False)
-    for o in s.failed[:5]:
-        console.print(f"  failed {o.run_id}: {o.error}", highlight=False, soft_wrap=True)
-    if s.n_failed:
-        more = f" (and {s.n_failed - 5} more)" if s.n_failed > 5 else ""
-        console.print(
-            f"[yellow]{s.n_failed} failed runs{more}: see {s.out_dir / 'failed'}; "
-            "a rerun retries them[/]"
-        )
-    if s.results_path is not None:
-        console.print(f"results: {s.results_path}", highlight=False)
+__all__ = ["register", "sweep_command"]
 
 
 def sweep_command(
@@ -174,7 +84,7 @@ def sweep_command(
             from hasim.scenarios.loader import load_scenario
 
             seed_list = [load_scenario(scenario).sim.seed]
-        bar = _Bar(err)
+        bar = SweepBar(err)
         try:
             summary = run_sweep(
                 scenario,
@@ -193,13 +103,10 @@ def sweep_command(
         finally:
             bar.stop()
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     except SweepAborted as exc:
-        from hasim.cli.main import print_error
-
-        print_error(str(exc))
-        raise typer.Exit(EXIT_ABORTED) from None
-    _report(Console(), summary)
+        raise fail(str(exc), EXIT_ABORTED) from None
+    print_study_summary(Console(), summary)
 
 
 def register(app: typer.Typer) -> None:

@@ -86,7 +86,7 @@ def _evaluate(out: Path | None, n: int, json_path: Path | None, console: Console
         load_policy_file,
         policy_filename,
     )
-    from hasim.pilots.training_eval import evaluate_table
+    from hasim.pilots.training.evaluate import evaluate_table
 
     loader = None
     if out is not None:
@@ -157,9 +157,9 @@ def train_command(
     ] = None,
 ) -> None:
     """Train level-k policies by NFQ (writes .npz + .json sidecars), or --evaluate them."""
-    from hasim.pilots._blas import limit_blas_threads
     from hasim.pilots.policy_store import SHIPPED_HORIZONS_NM, SHIPPED_LEVELS
-    from hasim.pilots.training_jobs import shipped_config, train_all, train_and_save
+    from hasim.pilots.training.blas import limit_blas_threads
+    from hasim.pilots.training.jobs import shipped_config, train_all, train_and_save
 
     limit_blas_threads(1)
     console = Console(stderr=True)

@@ -3,11 +3,11 @@
 A :class:`LevelKPolicy` of level k (1 or 2) flies the greedy action of its NFQ
 Q-function (:class:`~hasim.pilots.mlp.QFunction`) on its observation (paper III-B),
 computed for every aircraft of every world in one forward pass. It was trained as
-the best response to level-(k-1) pilots (:mod:`hasim.pilots.training`); one policy
+the best response to level-(k-1) pilots (:mod:`hasim.pilots.training.trainer`); one policy
 exists per (level, distance horizon). :class:`Level0Policy` is its level-0
 counterpart with the same :meth:`~LevelKPolicy.act_from_obs` API (always straight),
 so that a dynamic level-k rule can ask every level "what would you do here?" in the
-same way; :func:`level_policy` returns either.
+same way; :func:`hasim.pilots.policy_store.level_policy` returns either.
 
 Navigation rule (on for the shipped policies, stored in the sidecar): a pilot with
 nobody within its distance horizon in any direction (:attr:`Observation.traffic` 0)
@@ -55,7 +55,6 @@ __all__ = [
     "LevelKPolicy",
     "ValueTransform",
     "in_goal_region",
-    "level_policy",
     "navigation_actions",
     "navigation_mask",
     "obs_params_for",
@@ -335,19 +334,3 @@ class Level0Policy:
     def decide(self, ctx: DecisionContext) -> Int8Array:
         """Always straight (no observation is computed)."""
         return np.full(ctx.controlled.shape, STRAIGHT, dtype=np.int8)
-
-
-def level_policy(level: int, horizon_nm: float) -> LevelKPolicy | Level0Policy:
-    """The pilot of ``level`` at distance horizon ``horizon_nm``.
-
-    Level 0 gives a :class:`Level0Policy`; levels 1 and 2 the shipped policy
-    (:func:`hasim.pilots.policy_store.load_policy`).
-
-    Raises:
-        ValueError: unknown level, or no shipped policy for that horizon.
-    """
-    if level == 0:
-        return Level0Policy(obs_params_for(horizon_nm))
-    from hasim.pilots.policy_store import load_policy
-
-    return load_policy(level, horizon_nm)

@@ -9,7 +9,7 @@ function of its sizes and seed.
 All parameters live in one flat float64 vector :attr:`MLP.params`;
 :attr:`MLP.weights` and :attr:`MLP.biases` are views into it (layer ``l`` has
 weight ``(n_l, n_{l+1})`` and bias ``(n_{l+1},)``, stored in that order), so an
-optimiser (:mod:`hasim.pilots.rprop`) updates one vector in place. The backward
+optimiser (:mod:`hasim.pilots.training.rprop`) updates one vector in place. The backward
 pass of :meth:`MLP.loss_and_grad` is written by hand and checked against central
 finite differences in ``tests/test_mlp.py``.
 
@@ -20,7 +20,7 @@ layer sizes, a SHA-256 of the parameters and the caller's metadata;
 mismatch or a corrupt file with a :class:`ValueError` that names the file.
 
 :class:`QFunction` wraps a network with fixed input and target :class:`Scaling`
-(used by :mod:`hasim.pilots.nfq`): ``Q = q_scale * mlp((x - x_offset) / x_scale)``;
+(used by :mod:`hasim.pilots.training.nfq`): ``Q = q_scale * mlp((x - x_offset) / x_scale)``;
 :func:`save_q` / :func:`load_q` keep the scaling in the sidecar.
 """
 

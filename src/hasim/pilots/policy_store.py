@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from hasim.pilots.encoding import OBSERVATION_SPEC_VERSION
-from hasim.pilots.levelk import LevelKPolicy, obs_params_for
+from hasim.pilots.levelk import Level0Policy, LevelKPolicy, obs_params_for
 from hasim.pilots.mlp import load_q, save_q, sidecar_path
 from hasim.units import m_to_nm
 
@@ -37,6 +37,7 @@ __all__ = [
     "SHIPPED_HORIZONS_NM",
     "SHIPPED_LEVELS",
     "available_policies",
+    "level_policy",
     "load_policy",
     "load_policy_file",
     "policies_dir",
@@ -205,3 +206,17 @@ def load_policy(level: int, horizon_nm: float) -> LevelKPolicy:
         goal_angle_rad=pol.goal_angle_rad,
         nav_rule=pol.nav_rule,
     )
+
+
+def level_policy(level: int, horizon_nm: float) -> LevelKPolicy | Level0Policy:
+    """The pilot of ``level`` at distance horizon ``horizon_nm``.
+
+    Level 0 gives a :class:`Level0Policy`; levels 1 and 2 the shipped policy
+    (:func:`load_policy`).
+
+    Raises:
+        ValueError: unknown level, or no shipped policy for that horizon.
+    """
+    if level == 0:
+        return Level0Policy(obs_params_for(horizon_nm))
+    return load_policy(level, horizon_nm)

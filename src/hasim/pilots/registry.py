@@ -66,7 +66,7 @@ _SHIPPING_MODULES = ("hasim.pilots.levelk", "hasim.pilots.policy_store")
 
 
 def _load(level: int, horizon_nm: float) -> LevelActor:
-    """:func:`hasim.pilots.levelk.level_policy`, with a one-line error when it cannot load.
+    """:func:`hasim.pilots.policy_store.level_policy`, with a one-line error when it cannot load.
 
     A policy that is not among the shipped files
     (:func:`hasim.pilots.policy_store.available_policies`) is reported as "trained
@@ -74,7 +74,7 @@ def _load(level: int, horizon_nm: float) -> LevelActor:
     load ...".
     """
     try:
-        from hasim.pilots.levelk import level_policy
+        from hasim.pilots.policy_store import level_policy
 
         if level > 0:
             from hasim.pilots.policy_store import available_policies
@@ -98,7 +98,7 @@ def _load(level: int, horizon_nm: float) -> LevelActor:
 def level_policy_for(level: int, horizon_nm: float = DEFAULT_HORIZON_NM) -> LevelActor:
     """The shared level-``level`` policy (0, 1, 2) for a distance horizon (nm).
 
-    Loaded on first use by :func:`hasim.pilots.levelk.level_policy` and cached for
+    Loaded on first use by :func:`hasim.pilots.policy_store.level_policy` and cached for
     the process (weights are read once).
 
     Raises:

@@ -38,7 +38,7 @@ import numpy as np
 
 from hasim.geometry.frames import latlon_to_local, local_to_latlon
 from hasim.io import UserError
-from hasim.scenarios.opensky import (
+from hasim.scenarios.importing import (
     MAX_VERTICAL_RATE_FPM,
     ImportReport,
     circular_centre,

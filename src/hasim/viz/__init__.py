@@ -1,4 +1,8 @@
-"""Visualisation of hasim runs (DESIGN 11): the self-contained interactive replay page."""
+"""Pictures of hasim runs and studies (DESIGN 11): figures, the replay page, report pages.
+
+Plain data in (arrays, dicts, :class:`hasim.stats.FigureStats`): ``viz`` knows how to
+draw, not what a study means, and imports no study, no runner and no training code.
+"""
 
 from __future__ import annotations
 

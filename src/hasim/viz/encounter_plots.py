@@ -73,11 +73,11 @@ _PAIRING_COLOURS: tuple[str, ...] = (
 )
 
 
-def save_png(fig: Figure, path: str | Path) -> Path:
-    """Render ``fig`` on an Agg canvas and write it as PNG atomically."""
+def save_png(fig: Figure, path: str | Path, dpi: float = DPI) -> Path:
+    """Render ``fig`` on an Agg canvas and write it as PNG (``dpi`` dots per inch) atomically."""
     FigureCanvasAgg(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
+    fig.savefig(buf, format="png", dpi=dpi)
     atomic_write_bytes(path, buf.getvalue())
     return Path(path)
 

@@ -1,7 +1,7 @@
 """The small Markdown subset of ``docs/results.md`` rendered to HTML (for ``hasim paper``).
 
 The study sections of ``docs/results.md`` and the report share one source of text
-(:mod:`hasim.experiments.results_doc`, :mod:`hasim.experiments.responsibility_report`),
+(:mod:`hasim.studies.results_doc`, :mod:`hasim.studies.responsibility.report`),
 so the report renders that Markdown instead of re-wording it. Supported, and all the
 sections use: ATX headings (``#`` .. ``####``), paragraphs, ``- `` lists, pipe tables
 with a ``|---|`` separator row, images ``![alt](path)`` on a line of their own, and

@@ -1,48 +1,29 @@
-"""The responsibility study's figures, like paper Figs. 18-21 (paper IV-B).
+"""Grouped bar charts with 95% error bars, as paper Figs. 18-21 draw them (paper IV-B).
 
-One PNG per figure (manned deviation, UAS deviation, UAS flight time, manned-UAS LoS
-events): bars grouped by resolver (SAA1, SAA2, MVP), within each group one bar per
-responsibility mode in the paper's colours: manned responsible dark blue, shared
-blue, UAS responsible cyan (paper IV-B). Every bar carries its 95% interval of the
-mean as an error bar (DESIGN 7; Student-t, :func:`hasim.experiments.results.mean_interval`);
-a bar without values is marked "no data", one without an interval (n < 2) has no
-error bar. Matplotlib object API on an Agg canvas; files written atomically.
+Bars grouped along the x axis (e.g. by resolver: SAA1, SAA2, MVP), within each group
+one bar per series (e.g. per responsibility mode), each with its 95% interval of the
+mean as an error bar (DESIGN 7; :class:`hasim.stats.FigureStats`); a bar without
+values is marked "no data", one without an interval (n < 2) has no error bar.
+Matplotlib object API on an Agg canvas. What the bars mean (the study's figures,
+colours and labels) is the caller's: :mod:`hasim.studies.responsibility.report`.
 """
 
 from __future__ import annotations
 
-import io
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from hasim.experiments.responsibility_report import FIGURES, resolver_label
-from hasim.experiments.results import FigureStats
-from hasim.io.atomic import atomic_write_bytes
+from hasim.stats import FigureStats
 
-__all__ = [
-    "DPI",
-    "FIG_SIZE_IN",
-    "MODE_COLOURS",
-    "MODE_LABELS",
-    "bar_figure",
-    "plot_responsibility",
-]
+__all__ = ["DPI", "FIG_SIZE_IN", "bar_figure"]
 
 FIG_SIZE_IN: tuple[float, float] = (6.4, 4.0)
 """Figure size, inches."""
 DPI: int = 150
 """Resolution: 960 x 600 pixels."""
-MODE_COLOURS: dict[str, str] = {"manned": "darkblue", "shared": "blue", "uas": "cyan"}
-"""Bar colours of the modes (paper IV-B: dark blue, blue, cyan)."""
-MODE_LABELS: dict[str, str] = {
-    "manned": "manned aircraft responsible",
-    "shared": "shared",
-    "uas": "UAS responsible",
-}
 
 
 def _label(x: float) -> str:
@@ -50,47 +31,53 @@ def _label(x: float) -> str:
 
 
 def bar_figure(
-    stats: Mapping[tuple[str, str], Mapping[str, FigureStats]],
-    figure: str,
+    values: Mapping[tuple[str, str], FigureStats],
     title: str,
     unit: str,
-    modes: Sequence[str],
-    resolvers: Sequence[str],
+    series: Sequence[str],
+    groups: Sequence[str],
+    *,
+    group_labels: Sequence[str] | None = None,
+    series_labels: Mapping[str, str] | None = None,
+    colours: Mapping[str, str] | None = None,
     note: str = "",
 ) -> Figure:
-    """A grouped bar chart of one figure: resolvers on the x axis, one bar per mode.
+    """A grouped bar chart: ``groups`` along the x axis, one bar per ``series`` in each.
 
     Args:
-        stats: (mode, resolver) -> figure -> statistics.
-        figure: the row figure drawn (e.g. ``mean_deviation_nm_manned``).
+        values: (series, group) -> statistics of the bar (missing: "no data").
         title, unit: title and y-axis unit.
-        modes, resolvers: bar and group order.
+        series, groups: bar and group order.
+        group_labels: x tick labels (default the group names).
+        series_labels: legend entry of each series (default its name).
+        colours: bar colour of each series (default grey).
         note: small text under the axes (study parameters; lines split by newlines).
     """
     fig = Figure(figsize=FIG_SIZE_IN, dpi=DPI)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    width = 0.8 / max(len(modes), 1)
-    x0 = np.arange(len(resolvers), dtype=np.float64)
-    for k, mode in enumerate(modes):
+    colours, series_labels = colours or {}, series_labels or {}
+    width = 0.8 / max(len(series), 1)
+    x0 = np.arange(len(groups), dtype=np.float64)
+    for k, mode in enumerate(series):
         xs = x0 - 0.4 + width * (k + 0.5)
-        for x, res in zip(xs, resolvers, strict=True):
-            s = stats.get((mode, res), {}).get(figure, FigureStats(0, None, None, None))
+        for x, res in zip(xs, groups, strict=True):
+            s = values.get((mode, res), FigureStats(0, None, None, None))
             if s.mean is None:
                 ax.text(x, 0.0, "no data", rotation=90, ha="center", va="bottom", fontsize=7)
                 continue
             err = None
             if s.ci_low is not None and s.ci_high is not None:
                 err = [[max(s.mean - s.ci_low, 0.0)], [max(s.ci_high - s.mean, 0.0)]]
-            ax.bar(x, s.mean, width, color=MODE_COLOURS.get(mode, "grey"), edgecolor="black",
+            ax.bar(x, s.mean, width, color=colours.get(mode, "grey"), edgecolor="black",
                    lw=0.5, yerr=err, capsize=3, error_kw={"lw": 1.0})  # fmt: skip
             top = s.mean if s.ci_high is None else max(s.mean, s.ci_high)
             ax.annotate(_label(s.mean), (x, top), xytext=(0, 2), textcoords="offset points",
                         ha="center", va="bottom", fontsize=6)  # fmt: skip
-    for mode in modes:  # legend entries in mode order
-        ax.bar(np.nan, np.nan, color=MODE_COLOURS.get(mode, "grey"), edgecolor="black",
-               lw=0.5, label=MODE_LABELS.get(mode, mode))  # fmt: skip
-    ax.set_xticks(x0, [resolver_label(r) for r in resolvers])
+    for mode in series:  # legend entries in series order
+        ax.bar(np.nan, np.nan, color=colours.get(mode, "grey"), edgecolor="black",
+               lw=0.5, label=series_labels.get(mode, mode))  # fmt: skip
+    ax.set_xticks(x0, list(group_labels) if group_labels is not None else list(groups))
     ax.set_ylabel(unit)
     ax.set_title(title, fontsize=11)
     ax.axhline(0.0, color="black", lw=0.5)
@@ -100,31 +87,9 @@ def bar_figure(
     handles, labels = ax.get_legend_handles_labels()
     n_note = note.count("\n") + 1 if note else 0
     bottom = 0.035 * n_note
-    fig.legend(handles, labels, loc="lower center", ncol=len(modes), fontsize=7,
+    fig.legend(handles, labels, loc="lower center", ncol=len(series), fontsize=7,
                frameon=False, bbox_to_anchor=(0.5, bottom))  # fmt: skip
     if note:
         fig.text(0.01, 0.005, note, fontsize=5.5, color="0.35", ha="left", va="bottom")
     fig.tight_layout(rect=(0.0, bottom + 0.06, 1.0, 1.0))
     return fig
-
-
-def plot_responsibility(
-    stats: Mapping[tuple[str, str], Mapping[str, FigureStats]],
-    modes: Sequence[str],
-    resolvers: Sequence[str],
-    out_dir: str | Path,
-    note: str = "",
-) -> dict[str, Path]:
-    """Write the four figures of paper Figs. 18-21 into ``out_dir``; figure -> path.
-
-    File names and titles: :data:`hasim.experiments.responsibility_report.FIGURES`.
-    """
-    out: dict[str, Path] = {}
-    for figure, (title, unit, name) in FIGURES.items():
-        fig = bar_figure(stats, figure, title, unit, modes, resolvers, note)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=DPI)
-        path = Path(out_dir) / name
-        atomic_write_bytes(path, buf.getvalue())
-        out[figure] = path
-    return out

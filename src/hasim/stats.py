@@ -1,0 +1,153 @@
+"""Intervals for the study figures: Student-t and bootstrap for means, Wilson for rates (DESIGN 7).
+
+Every figure a study reports gets a 95% interval (DESIGN 7). The three estimators:
+
+* :func:`mean_interval`: the Student-t interval of a mean over independent runs
+  (one seed each), ``mean +- t(0.975, n-1) s / sqrt(n)``, used by sweeps
+  (:mod:`hasim.runner.results`); exact for normal figures, asymptotically right for
+  any figure of finite variance, closed form and deterministic. For rare binary
+  events (a few LoS in many runs) it can reach below 0; it needs n >= 2.
+* :func:`wilson_interval`: the Wilson score interval of a binomial proportion k/n.
+  Unlike the Wald interval ``p +- z sqrt(p (1 - p) / n)`` it stays inside [0, 1] and
+  keeps close to its nominal coverage at p near 0 or 1 (L0 vs L0 LoS rates of 100%,
+  difficult shares of 0% are exactly the cases a single-encounter study has):
+  ``(p + z^2 / 2n +- z sqrt(p (1 - p) / n + z^2 / 4n^2)) / (1 + z^2 / n)``
+  (Wilson 1927; Brown, Cai & DasGupta 2001).
+* :func:`bootstrap_mean_interval`: the percentile bootstrap interval of a mean from a
+  seeded generator (deterministic for a given seed), for figures that are not
+  proportions and whose distribution is far from normal (minimum separations).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from hasim.types import FloatArray
+
+__all__ = [
+    "CONFIDENCE",
+    "FigureStats",
+    "bootstrap_mean_interval",
+    "mean_interval",
+    "wilson_interval",
+    "z_value",
+]
+
+CONFIDENCE: float = 0.95
+"""Level of the reported intervals."""
+_CHUNK_ELEMENTS: int = 1 << 20
+"""Resampled values drawn per block by the bootstrap (8 MB of indices)."""
+
+
+@dataclass(frozen=True)
+class FigureStats:
+    """One figure over the runs of a combination (nulls left out).
+
+    Attributes:
+        n: runs with a value.
+        mean: their mean (``None`` when n = 0).
+        ci_low, ci_high: 95% Student-t interval of the mean (``None`` when n < 2).
+    """
+
+    n: int
+    mean: float | None
+    ci_low: float | None
+    ci_high: float | None
+
+
+def mean_interval(values: Sequence[float] | np.ndarray) -> FigureStats:
+    """Mean and 95% Student-t interval of finite values (NaN and None left out)."""
+    x = np.asarray([np.nan if v is None else v for v in values], dtype=np.float64)
+    x = x[np.isfinite(x)]
+    n = int(x.size)
+    if n == 0:
+        return FigureStats(0, None, None, None)
+    mean = float(x.mean())
+    if n == 1:
+        return FigureStats(1, mean, None, None)
+    from scipy.special import stdtrit  # Student-t quantile (lighter than scipy.stats)
+
+    t_q = float(stdtrit(n - 1, 0.5 + CONFIDENCE / 2))
+    half = t_q * float(x.std(ddof=1)) / math.sqrt(n)
+    return FigureStats(n, mean, mean - half, mean + half)
+
+
+def z_value(confidence: float = CONFIDENCE) -> float:
+    """The two-sided standard normal quantile ``Phi^-1((1 + confidence) / 2)`` (1.95996...)."""
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"stats: confidence must be in (0, 1), got {confidence}")
+    from scipy.special import ndtri  # lighter than scipy.stats
+
+    return float(ndtri(0.5 + confidence / 2.0))
+
+
+def wilson_interval(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Wilson score interval of the proportion ``k / n``.
+
+    Args:
+        k: successes (0 <= k <= n).
+        n: trials (n >= 1).
+        confidence: two-sided level (default 0.95).
+
+    Returns:
+        ``(low, high)``, both in [0, 1]; ``low = 0`` when k = 0 and ``high = 1`` when k = n.
+
+    Raises:
+        ValueError: n < 1 or k outside [0, n].
+    """
+    if n < 1 or not 0 <= k <= n:
+        raise ValueError(f"stats: need 0 <= k <= n and n >= 1, got k={k}, n={n}")
+    z = z_value(confidence)
+    p = k / n
+    z2n = z * z / n
+    centre = (p + z2n / 2.0) / (1.0 + z2n)
+    half = z * math.sqrt(p * (1.0 - p) / n + z2n / (4.0 * n)) / (1.0 + z2n)
+    low = 0.0 if k == 0 else max(0.0, centre - half)
+    high = 1.0 if k == n else min(1.0, centre + half)
+    return low, high
+
+
+def bootstrap_mean_interval(
+    values: Sequence[float] | FloatArray,
+    seed: int | Sequence[int] = 0,
+    n_boot: int = 2000,
+    confidence: float = CONFIDENCE,
+) -> tuple[float, float, float] | None:
+    """Mean and percentile-bootstrap interval of the finite values (NaN left out).
+
+    Resamples with replacement ``n_boot`` times from ``numpy.random.default_rng(seed)``
+    (vectorised in blocks of resamples), so the interval is a pure function of the
+    values and the seed.
+
+    Args:
+        values: the sample.
+        seed: seed of the resampling generator (an int or a sequence of ints).
+        n_boot: bootstrap resamples.
+        confidence: two-sided level.
+
+    Returns:
+        ``(mean, low, high)``, or ``None`` when no value is finite; a single value gives
+        a zero-width interval.
+    """
+    x = np.asarray(values, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return None
+    mean = float(x.mean())
+    if x.size == 1:
+        return mean, mean, mean
+    rng = np.random.default_rng(seed)
+    rows = max(1, _CHUNK_ELEMENTS // x.size)  # resamples per block, bounded memory
+    means = np.concatenate(
+        [
+            x[rng.integers(0, x.size, size=(min(rows, n_boot - start), x.size))].mean(axis=1)
+            for start in range(0, n_boot, rows)
+        ]
+    )
+    alpha = (1.0 - confidence) / 2.0
+    low, high = np.quantile(means, [alpha, 1.0 - alpha])
+    return mean, float(low), float(high)

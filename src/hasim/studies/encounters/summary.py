@@ -1,0 +1,226 @@
+"""The files of the single-encounter study (paper Fig. 5; issue 5).
+
+:func:`write_encounter_study` writes, each atomically:
+
+* ``summary.json`` (:func:`study_summary`): per horizon and pairing the LoS rate with
+  its Wilson 95% interval, the difficult share, the rate over regular (non-difficult)
+  encounters, the NMAC rate, mean minimum separations with bootstrap intervals;
+  byte-identical for the same configuration;
+* ``encounters.parquet`` (:func:`encounters_table`): one row per encounter x horizon x
+  pairing (generator draws, outcomes, the oracle's label and reason);
+* ``fig5.png`` (:func:`hasim.viz.encounter_plots.save_fig5`);
+* ``timings.json``: wall time per stage, kept out of the summary so that it stays
+  deterministic.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from hasim import __version__
+from hasim.io.atomic import atomic_write_bytes, atomic_write_text
+from hasim.runner.study import parquet_bytes
+from hasim.stats import bootstrap_mean_interval, wilson_interval
+from hasim.studies.encounters.difficult import REASON_NAMES
+from hasim.studies.encounters.study import CaseOutcome, EncounterStudyResult, sim_seed
+from hasim.types import BoolArray, FloatArray
+from hasim.units import m_to_ft, m_to_nm, mps_to_fpm, mps_to_kt, rad_to_deg
+
+__all__ = [
+    "FIGURE_FILE",
+    "SUMMARY_FILE",
+    "TABLE_FILE",
+    "TIMINGS_FILE",
+    "encounters_table",
+    "study_summary",
+    "summary_text",
+    "write_encounter_study",
+]
+
+SUMMARY_FILE = "summary.json"
+TABLE_FILE = "encounters.parquet"
+FIGURE_FILE = "fig5.png"
+TIMINGS_FILE = "timings.json"
+
+
+def _num(x: float) -> float | None:
+    """A finite float rounded to 6 decimals (stable JSON), else None."""
+    return round(float(x), 6) if math.isfinite(float(x)) else None
+
+
+def _rate(mask: BoolArray) -> dict[str, Any]:
+    """Count, rate and Wilson 95% interval of a boolean sample (None when empty)."""
+    n, k = int(mask.size), int(np.count_nonzero(mask))
+    if n == 0:
+        return {"count": 0, "rate": None, "ci95": None}
+    lo, hi = wilson_interval(k, n)
+    return {"count": k, "rate": _num(k / n), "ci95": [_num(lo), _num(hi)]}
+
+
+def _mean(values: FloatArray, seed: list[int]) -> dict[str, Any]:
+    """Mean and bootstrap 95% interval (None when no value is finite)."""
+    out = bootstrap_mean_interval(values, seed)
+    if out is None:
+        return {"mean": None, "ci95": None}
+    return {"mean": _num(out[0]), "ci95": [_num(out[1]), _num(out[2])]}
+
+
+def _case_summary(out: CaseOutcome, difficult: BoolArray, seed: int) -> dict[str, Any]:
+    """The summary row of one (horizon, pairing) batch."""
+    los, reg = out.los, ~difficult
+    all_, regular, nmac = _rate(los), _rate(los[reg]), _rate(out.nmac)
+    both = int(np.count_nonzero(los & difficult))
+    bs = [*sim_seed(seed, out.pairing, out.horizon_nm)]
+    mh = _mean(m_to_nm(out.min_h_m), [*bs, 1])
+    mv = _mean(m_to_ft(out.min_v_m), [*bs, 2])
+    return {
+        "n": int(los.size),
+        "los_count": all_["count"],
+        "los_rate": all_["rate"],
+        "los_rate_ci95": all_["ci95"],
+        "difficult_rate": _num(float(difficult.mean())),
+        "los_difficult_count": both,
+        "los_difficult_rate": _num(both / los.size),
+        "los_in_difficult_share": _num(both / all_["count"]) if all_["count"] else None,
+        "difficult_without_los": int(np.count_nonzero(difficult & ~los)),
+        "n_regular": int(reg.sum()),
+        "los_regular_count": regular["count"],
+        "los_rate_regular": regular["rate"],
+        "los_rate_regular_ci95": regular["ci95"],
+        "nmac_count": nmac["count"],
+        "nmac_rate": nmac["rate"],
+        "nmac_rate_ci95": nmac["ci95"],
+        "mean_min_horizontal_nm": mh["mean"],
+        "mean_min_horizontal_nm_ci95": mh["ci95"],
+        "mean_min_vertical_ft": mv["mean"],
+        "mean_min_vertical_ft_ci95": mv["ci95"],
+        "mean_time_in_los_s": _num(float(out.time_in_los_s.mean())),
+    }
+
+
+def _hkey(h: float) -> str:
+    """JSON key of a horizon: ``5``, ``7.5``, ``10``."""
+    return f"{h:g}"
+
+
+def study_summary(res: EncounterStudyResult) -> dict[str, Any]:
+    """The JSON-ready summary (deterministic: no wall times; those go to timings.json).
+
+    ``results[h][pairing]`` holds the rows of :func:`_case_summary`; ``difficult[h]``
+    the oracle's share, interval and reason counts for horizon ``h`` (nm, as ``"10"``).
+    """
+    cfg, enc = res.config, res.encounters
+    difficult: dict[str, Any] = {}
+    results: dict[str, Any] = {}
+    for h, lab in res.labels.items():
+        d = _rate(lab.difficult)
+        counts = np.bincount(lab.reason.astype(np.int64), minlength=len(REASON_NAMES))
+        difficult[_hkey(h)] = {
+            "count": d["count"],
+            "rate": d["rate"],
+            "ci95": d["ci95"],
+            "reasons": {name: int(c) for name, c in zip(REASON_NAMES, counts, strict=True)},
+            "nodes_evaluated": int(lab.n_nodes),
+        }
+        results[_hkey(h)] = {}
+    for (h, p), out in res.cases.items():
+        results[_hkey(h)][p] = _case_summary(out, res.labels[h].difficult, cfg.seed)
+    ep = {
+        k: _num(v) if isinstance(v, float) else v for k, v in asdict(cfg.encounter_params).items()
+    }
+    return {
+        "study": "encounters",
+        "hasim_version": __version__,
+        "seed": cfg.seed,
+        "n": cfg.n,
+        "horizons_nm": [float(h) for h in cfg.horizons_nm],
+        "pairings": list(cfg.pairings),
+        "pilots": res.pilots,
+        "duration_s": _num(res.duration_s),
+        "post_cpa_s": _num(cfg.post_cpa_s),
+        "encounter_acceptance": _num(enc.acceptance),
+        "encounter_params_si": ep,
+        "difficult": difficult,
+        "results": results,
+        "timings_file": TIMINGS_FILE,
+    }
+
+
+def encounters_table(res: EncounterStudyResult) -> pa.Table:
+    """One row per encounter x horizon x pairing: ids, generator draws, outcomes."""
+    enc = res.encounters
+    w = enc.state.n_worlds
+    draws: dict[str, Any] = {
+        "own_speed_kt": mps_to_kt(enc.speed_mps[:, 0]),
+        "intruder_speed_kt": mps_to_kt(enc.speed_mps[:, 1]),
+        "own_heading_deg": rad_to_deg(enc.heading_rad[:, 0]),
+        "intruder_heading_deg": rad_to_deg(enc.heading_rad[:, 1]),
+        "rel_heading_deg": rad_to_deg(enc.rel_heading_rad[:, 0]),
+        "own_vz_fpm": mps_to_fpm(enc.vz_mps[:, 0]),
+        "intruder_vz_fpm": mps_to_fpm(enc.vz_mps[:, 1]),
+        "hmd_nm": m_to_nm(enc.hmd_m[:, 0]),
+        "miss_side": enc.miss_side[:, 0].astype(np.int8),
+        "vmd_ft": m_to_ft(enc.vmd_m[:, 0]),
+        "t_cpa_s": enc.t_cpa_s[:, 0],
+        "cpa_alt_ft": m_to_ft(enc.cpa_alt_m),
+        "initial_range_nm": m_to_nm(enc.initial_range_m[:, 0]),
+    }
+    parts = []
+    for (h, p), out in res.cases.items():
+        lab = res.labels[h]
+        cols: dict[str, Any] = {
+            "encounter": np.arange(w, dtype=np.int32),
+            "seed": np.full(w, res.config.seed, np.int64),
+            "horizon_nm": np.full(w, h),
+            "pairing": pa.array([p] * w, pa.string()),
+            **draws,
+            "los": out.los,
+            "los_events": out.los_events.astype(np.int32),
+            "nmac": out.nmac,
+            "time_in_los_s": out.time_in_los_s,
+            "min_horizontal_nm": m_to_nm(out.min_h_m),
+            "min_vertical_ft": m_to_ft(out.min_v_m),
+            "difficult": lab.difficult,
+            "difficult_reason": pa.array([REASON_NAMES[r] for r in lab.reason], pa.string()),
+            "t_detect_s": lab.t_detect_s,
+        }
+        parts.append(pa.table(cols))
+    return pa.concat_tables(parts)
+
+
+def summary_text(summary: dict[str, Any]) -> str:
+    """``summary.json``'s text (2-space indent, no NaN, trailing newline)."""
+    return json.dumps(summary, indent=2, allow_nan=False) + "\n"
+
+
+def write_encounter_study(res: EncounterStudyResult, out: Path) -> dict[str, Path]:
+    """Write summary.json, encounters.parquet, fig5.png and timings.json into ``out``.
+
+    Each file is written atomically (``out`` is created). Returns name -> path.
+    """
+    from hasim.viz.encounter_plots import save_fig5
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = study_summary(res)
+    t0 = time.perf_counter()
+    atomic_write_bytes(out / TABLE_FILE, parquet_bytes(encounters_table(res)))
+    t1 = time.perf_counter()
+    save_fig5(summary, out / FIGURE_FILE)
+    t2 = time.perf_counter()
+    atomic_write_text(out / SUMMARY_FILE, summary_text(summary))
+    timings = {k: round(v, 4) for k, v in res.timings_s.items()}
+    timings |= {"write_table": round(t1 - t0, 4), "write_figure": round(t2 - t1, 4)}
+    sims = {f"{h:g}/{p}": o.sim_timings_s for (h, p), o in res.cases.items()}
+    doc = {"stages_s": timings, "engine_split_s": sims, "n": res.config.n}
+    atomic_write_text(out / TIMINGS_FILE, json.dumps(doc, indent=2) + "\n")
+    names = (SUMMARY_FILE, TABLE_FILE, FIGURE_FILE, TIMINGS_FILE)
+    return {name: out / name for name in names}
