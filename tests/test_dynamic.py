@@ -26,7 +26,9 @@ from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan
 from hasim.pilots.actions import DOWN, LEFT, RIGHT, STRAIGHT, UP
 from hasim.pilots.base import DecisionContext, PilotSet
 from hasim.pilots.dynamic import (
-    BEST_RESPONSE,
+    CAPPED_REPLY,
+    CAUTIOUS_PRIOR,
+    CONSISTENT_REPLY,
     DynamicLevelK,
     LevelActor,
     best_response_level,
@@ -110,7 +112,7 @@ def test_scenes_are_what_the_docstring_says() -> None:
     assert observe(*two(False)).status.tolist() == [[0, 0]]
 
 
-@pytest.mark.parametrize("variant", ["belief", "literal"])
+@pytest.mark.parametrize("variant", ["belief", "capped", "literal"])
 @pytest.mark.parametrize("base", [1, 2])
 def test_no_conflict_stays_at_base_level(variant: Any, base: int) -> None:
     dyn = DynamicLevelK(base, rules(), PARAMS, variant)
@@ -120,7 +122,7 @@ def test_no_conflict_stays_at_base_level(variant: Any, base: int) -> None:
         a = dyn.decide(ctx(st, plan, prev, [True, True]))
         assert dyn.current_level.tolist() == [[base, base]]
         assert a.tolist() == [[STRAIGHT, STRAIGHT]]
-    np.testing.assert_array_equal(dyn.belief, np.full((1, 2, 3), 1.0 / 3.0))
+    np.testing.assert_array_equal(dyn.belief, np.broadcast_to(dyn.prior, (1, 2, 3)))
     assert not dyn.evidence.any()
 
 
@@ -147,10 +149,11 @@ def test_literal_goes_one_level_up_capped_at_2(base: int, expected: int, action:
         (1, DOWN, [1 / 3, 1 / 3, 1 / 3], 1),  # no level predicted it: no mass added
     ],
 )
-def test_belief_plays_best_response_to_evidenced_level(
+def test_capped_plays_best_response_to_evidenced_level(
     base: int, intruder_did: int, belief: list[float], plays: int
 ) -> None:
-    dyn = DynamicLevelK(base, rules(), PARAMS, "belief")
+    """The 0.1 rule ("capped"): uniform prior, reply min(m + 1, 2), ties to the base."""
+    dyn = DynamicLevelK(base, rules(), PARAMS, "capped")
     st, plan = two(True)
     dyn.reset(st)
     a0 = dyn.decide(ctx(st, plan, [STRAIGHT, STRAIGHT]))
@@ -168,8 +171,68 @@ def test_belief_plays_best_response_to_evidenced_level(
     np.testing.assert_array_equal(dyn.belief[0, 1], 1 / 3)  # not controlled: untouched
 
 
+@pytest.mark.parametrize(
+    ("base", "intruder_did", "belief", "plays"),
+    [
+        (1, RIGHT, [1 / 3, 1 / 2, 1 / 6], 2),  # acted like level 1: its best response 2
+        (1, STRAIGHT, [2 / 3, 1 / 6, 1 / 6], 1),  # like level 0: level 1
+        (1, UP, [1 / 3, 1 / 6, 1 / 2], 1),  # like level 2 (the top): what it expects, 1
+        (2, RIGHT, [1 / 3, 1 / 2, 1 / 6], 2),
+        (2, STRAIGHT, [2 / 3, 1 / 6, 1 / 6], 1),
+        (2, UP, [1 / 3, 1 / 6, 1 / 2], 1),  # level 2 meets level 2: down to 1
+        (2, DOWN, [1 / 2, 1 / 4, 1 / 4], 1),  # no level predicted it: the cautious prior
+    ],
+)
+def test_belief_plays_the_consistent_reply(
+    base: int, intruder_did: int, belief: list[float], plays: int
+) -> None:
+    """The default: cautious prior (0.5, 0.25, 0.25), reply m + 1 below the top, 1 at it."""
+    dyn = DynamicLevelK(base, rules(), PARAMS)
+    assert dyn.variant == "belief" and dyn.hold and dyn.reply == "consistent"
+    np.testing.assert_array_equal(dyn.prior, CAUTIOUS_PRIOR)
+    st, plan = two(True)
+    dyn.reset(st)
+    a0 = dyn.decide(ctx(st, plan, [STRAIGHT, STRAIGHT]))
+    # First conflict decision, no evidence: the prior says "it will not manoeuvre for me"
+    # (level 0), whose reply is level 1, also for a base-2 pilot.
+    assert dyn.current_level[0, 0] == 1 and a0[0, 0] == RIGHT and not dyn.evidence.any()
+    a1 = dyn.decide(ctx(st, plan, [int(a0[0, 0]), intruder_did]))
+    np.testing.assert_allclose(dyn.belief[0, 0], belief, rtol=0, atol=1e-15)
+    assert dyn.current_level[0, 0] == plays
+    assert a1[0, 0] == {1: RIGHT, 2: UP}[plays]
+
+
+def test_belief_holds_the_level_while_anybody_is_within_the_horizon() -> None:
+    """After a conflict the level stays while the intruder is within 10 nm (no detection:
+    it flies away), and returns to the base level once nobody is."""
+    dyn = DynamicLevelK(1, rules(), PARAMS)
+    st, plan = two(True)
+    dyn.reset(st)
+    dyn.decide(ctx(st, plan, [STRAIGHT, STRAIGHT]))
+    dyn.decide(ctx(st, plan, [RIGHT, RIGHT]))
+    assert dyn.current_level[0, 0] == 2
+    # The intruder 10 km ahead, flying away: within the horizon, no conflict predicted.
+    away = make_state([[0.0, 0.0, 6000.0], [0.0, 10000.0, 6000.0]], [200.0, 200.0], [0.0, 0.0])
+    plan_a = make_plan(away, [[[0.0, 5e5, 6000.0]], [[0.0, 5e5, 6000.0]]])
+    o = observe(away, plan_a)
+    assert o.status[0, 0] == 0 and o.traffic[0, 0] == 1
+    a = dyn.decide(ctx(away, plan_a, [UP, STRAIGHT]))
+    assert dyn.current_level[0, 0] == 2 and a[0, 0] == STRAIGHT  # held; level 2 sees nothing
+    clear, plan_c = two(False)
+    assert observe(clear, plan_c).traffic[0, 0] == 0
+    dyn.decide(ctx(clear, plan_c, [STRAIGHT, STRAIGHT]))
+    assert dyn.current_level[0, 0] == 1
+    capped = DynamicLevelK(1, rules(), PARAMS, "capped")  # no hold: base as soon as it ends
+    capped.reset(st)
+    capped.decide(ctx(st, plan, [STRAIGHT, STRAIGHT]))
+    capped.decide(ctx(st, plan, [RIGHT, RIGHT]))
+    assert capped.current_level[0, 0] == 2
+    capped.decide(ctx(away, plan_a, [UP, STRAIGHT]))
+    assert capped.current_level[0, 0] == 1
+
+
 def test_evidence_accumulates_with_the_fixed_increment() -> None:
-    dyn = DynamicLevelK(1, rules(), PARAMS, "belief", increment=0.5)
+    dyn = DynamicLevelK(1, rules(), PARAMS, "capped", increment=0.5)
     st, plan = two(True)
     dyn.reset(st)
     b = np.full(3, 1 / 3)
@@ -182,23 +245,24 @@ def test_evidence_accumulates_with_the_fixed_increment() -> None:
     assert dyn.current_level[0, 0] == 2  # 1 is still the most likely level
 
 
-def test_coinciding_predictions_and_uas_give_no_evidence() -> None:
+@pytest.mark.parametrize("variant", ["belief", "capped"])
+def test_coinciding_predictions_and_uas_give_no_evidence(variant: Any) -> None:
     # Previous decision in the clear scene: every level predicted "straight" for 1.
-    dyn = DynamicLevelK(1, rules(), PARAMS, "belief")
+    dyn = DynamicLevelK(1, rules(), PARAMS, variant)
     clear, plan_c = two(False)
     dyn.reset(clear)
     dyn.decide(ctx(clear, plan_c, [STRAIGHT, STRAIGHT]))
     conflict, plan = two(True)
     dyn.decide(ctx(conflict, plan, [STRAIGHT, STRAIGHT]))
     assert dyn.belief_about[0, 0] == 1 and not dyn.evidence.any()
-    np.testing.assert_array_equal(dyn.belief[0, 0], 1 / 3)
+    np.testing.assert_array_equal(dyn.belief[0, 0], dyn.prior)
     # A UAS intruder has no pilot action: the belief never moves.
     uas, plan_u = two(True, kind1=UAS)
     dyn.reset(uas)
     for _ in range(3):
         dyn.decide(ctx(uas, plan_u, [STRAIGHT, RIGHT]))
         assert not dyn.evidence.any() and dyn.current_level[0, 0] == 1
-    np.testing.assert_array_equal(dyn.belief[0, 0], 1 / 3)
+    np.testing.assert_array_equal(dyn.belief[0, 0], dyn.prior)
 
 
 def test_evidence_uses_the_intruders_own_observation() -> None:
@@ -214,11 +278,12 @@ def test_evidence_uses_the_intruders_own_observation() -> None:
     assert dyn.prev_pred is not None and dyn.prev_pred[:, 0, 1].tolist() == [STRAIGHT] * 3
     dyn.decide(ctx(st, plan, [RIGHT, RIGHT]))
     assert not dyn.evidence.any()
-    np.testing.assert_array_equal(dyn.belief[0, 0], 1 / 3)
+    np.testing.assert_array_equal(dyn.belief[0, 0], dyn.prior)
 
 
-def test_returns_to_base_after_conflict_and_keeps_the_belief_through_a_gap() -> None:
-    dyn = DynamicLevelK(1, rules(), PARAMS, "belief")
+@pytest.mark.parametrize("variant", ["belief", "capped"])
+def test_returns_to_base_after_conflict_and_keeps_the_belief_through_a_gap(variant: Any) -> None:
+    dyn = DynamicLevelK(1, rules(), PARAMS, variant)
     st, plan = two(True)
     clear, plan_c = two(False)
     dyn.reset(st)
@@ -250,7 +315,7 @@ def test_a_new_intruder_resets_the_belief() -> None:
     first, p1 = scene(15000.0, 60000.0)
     second, p2 = scene(60000.0, 15000.0)
     assert observe(first, p1).intruder[0, 0] == 1 and observe(second, p2).intruder[0, 0] == 2
-    dyn = DynamicLevelK(1, rules(), PARAMS, "belief")
+    dyn = DynamicLevelK(1, rules(), PARAMS, "capped")
     dyn.reset(first)
     ctrl = [True, False, False]
     dyn.decide(ctx(first, p1, [STRAIGHT] * 3, ctrl))
@@ -263,8 +328,21 @@ def test_a_new_intruder_resets_the_belief() -> None:
     np.testing.assert_array_equal(dyn.belief[0, 0], 1 / 3)
 
 
-def test_best_response_and_its_tie_rule() -> None:
-    assert BEST_RESPONSE.tolist() == [1, 2, 2]
+def test_replies_and_their_tie_rule() -> None:
+    assert CAPPED_REPLY.tolist() == [1, 2, 2] and CONSISTENT_REPLY.tolist() == [1, 2, 1]
+    consistent = [
+        ([0.6, 0.2, 0.2], 2, 1),
+        ([0.2, 0.6, 0.2], 2, 2),
+        ([0.2, 0.2, 0.6], 1, 1),  # top-level intruder: the level it expects
+        ([0.2, 0.2, 0.6], 2, 1),
+        ([0.4, 0.2, 0.4], 1, 1),  # tie {0, 2}: both replies are 1
+        ([0.2, 0.4, 0.4], 1, 1),  # base 1 answers the tied level 2
+        ([0.2, 0.4, 0.4], 2, 2),  # base 2 answers the tied level 1
+        ([0.4, 0.4, 0.2], 2, 2),
+    ]
+    for belief, base, level in consistent:
+        got = best_response_level(np.array(belief), base, CONSISTENT_REPLY)
+        assert got == level, (belief, base)
     cases = [
         ([0.6, 0.2, 0.2], 1, 1),
         ([0.6, 0.2, 0.2], 2, 1),
@@ -277,7 +355,7 @@ def test_best_response_and_its_tie_rule() -> None:
         ([0.4, 0.2, 0.4], 2, 2),
     ]
     for belief, base, level in cases:
-        assert best_response_level(np.array(belief), base) == level, (belief, base)
+        assert best_response_level(np.array(belief), base, CAPPED_REPLY) == level, (belief, base)
 
 
 def test_each_level_policy_is_called_once_per_decision() -> None:
@@ -342,19 +420,32 @@ def _closed_loop(
 
 @pytest.mark.parametrize(
     ("variant", "base", "opponent", "switch_to"),
-    [("belief", 1, 1, 2), ("belief", 2, 0, 1), ("literal", 1, 0, 2), ("literal", 2, 1, None)],
+    [
+        ("capped", 1, 1, 2),
+        ("capped", 2, 0, 1),
+        ("literal", 1, 0, 2),
+        ("literal", 2, 1, None),
+        ("belief", 2, 2, 1),
+    ],
 )
 def test_closed_loop_switches_only_on_conflict_never_above_2(
     variant: Any, base: int, opponent: int, switch_to: int | None
 ) -> None:
     dyn, _ = _closed_loop(60, 5, variant, base, opponent=opponent)
     switched = 0
+    prev = None
     for _, status, level, ctrl, _ in dyn.log:
         assert level.min() >= 1 and level.max() <= 2
         off = level != base
-        assert not np.any(off & ~((status == 1) & ctrl))  # only on a detected conflict
-        np.testing.assert_array_equal(level[status == 0], base)  # back to base without one
+        if dyn.inner.hold:  # off base: on a conflict, or held from the last decision
+            kept = off & (status == 0)
+            assert not kept.any() or (prev is not None and np.all(level[kept] == prev[kept]))
+            assert not np.any(off & ~ctrl)
+        else:
+            assert not np.any(off & ~((status == 1) & ctrl))  # only on a detected conflict
+            np.testing.assert_array_equal(level[status == 0], base)  # back to base without one
         switched += int(off.sum())
+        prev = level
     conflicts = sum(int(((s == 1) & c).sum()) for _, s, _, c, _ in dyn.log)
     assert conflicts > 0
     if switch_to is None:
@@ -417,9 +508,8 @@ def test_nfq_network_stand_in_runs_closed_loop() -> None:
     e = generate_encounters(30, np.random.default_rng(4), EncounterParams(hmd_max_m=2 * NM))
     pilots = PilotSet((dyn,), np.zeros((30, 2), np.int64))
     simulate(e.state, e.plan, SimParams(duration_s=120.0), pilots, _rng())
-    for _, status, level, _, a in dyn.log:
+    for _, _, level, _, a in dyn.log:
         assert set(np.unique(level)) <= {1, 2} and a.min() >= LEFT and a.max() <= DOWN
-        np.testing.assert_array_equal(level[status == 0], 1)
 
 
 def test_bad_arguments() -> None:
@@ -435,6 +525,8 @@ def test_bad_arguments() -> None:
         DynamicLevelK(1, {0: rules()[0], 1: rules()[2], 2: rules()[2]})
     with pytest.raises(ValueError, match="prior"):
         DynamicLevelK(1, rules(), prior=(1.0, 0.0, 1.0))
+    with pytest.raises(ValueError, match="reply"):
+        DynamicLevelK(1, rules(), reply="up")  # type: ignore[arg-type]
 
 
 _ENGINE_COPIES_LEVELS = "with_current_levels" in inspect.getsource(

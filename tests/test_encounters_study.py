@@ -29,6 +29,7 @@ from hasim.pilots.registry import PilotSpec, PilotUnavailableError, get_pilot
 from hasim.pilots.rules import VerticalRule
 from hasim.scenarios.encounters import generate_encounters
 from hasim.stats import bootstrap_mean_interval, mean_interval, wilson_interval
+from hasim.studies.encounters import difficult as D
 from hasim.studies.encounters.difficult import REASON_NAMES
 from hasim.studies.encounters.docs import PAPER, encounters_markdown
 from hasim.studies.encounters.study import (
@@ -166,8 +167,29 @@ def test_difficult_never_above_l0_vs_l0(
     d = small_summary["difficult"]["10"]
     assert d["rate"] <= small_summary["results"]["10"]["L0vL0"]["los_rate"]
     rows = small_summary["results"]["10"].values()
-    assert len({r["difficult_rate"] for r in rows}) == 1  # one label per horizon
+    assert len({r["difficult_rate_joint"] for r in rows}) == 1  # one joint label per horizon
     assert sum(d["reasons"].values()) == N_SMALL
+
+
+def test_per_pairing_labels_nest_between_the_joint_label_and_straight_flight(
+    small: EncounterStudyResult, small_summary: dict[str, Any]
+) -> None:
+    """Fewer pilots acting, later: every joint-difficult encounter is difficult for L1vL0
+    (own pilot only, from its own detection), and that one loses separation flying
+    straight. With nobody responding (L0vL0) the label is exactly straight flight's LoS."""
+    joint = small.labels[10.0].difficult
+    own = small.pairing_labels[(10.0, "own")].difficult
+    none = small.pairing_labels[(10.0, "none")]
+    straight = small.cases[(10.0, "L0vL0")].los
+    assert np.all(own[joint]) and np.all(straight[own])
+    assert not np.any(none.reason == D.UNDECIDED)
+    np.testing.assert_array_equal(none.difficult, straight)
+    rows = small_summary["results"]["10"]
+    assert rows["L1vL0"]["responders"] == "own" and rows["L0vL0"]["responders"] == "none"
+    assert rows["L1vL0"]["difficult_rate"] >= rows["L1vL0"]["difficult_rate_joint"]
+    assert rows["L0vL0"]["difficult_rate"] == rows["L0vL0"]["los_rate"]
+    by = small_summary["difficult_by_responders"]["10"]
+    assert set(by) == {"own", "none"} and by["own"]["count"] == int(own.sum())
 
 
 def test_study_is_deterministic(small: EncounterStudyResult) -> None:
@@ -211,7 +233,10 @@ def test_outputs(
     img = imread(paths["fig5.png"])
     assert img.shape[:2] == (500, 1000)  # FIG5_SIZE_IN x DPI
     assert np.ptp(img[..., :3]) > 0.5  # not a single colour
-    assert table == encounters_table(small)
+    again = encounters_table(small)
+    assert table.schema == again.schema
+    for name in table.column_names:  # NaN (no detection) compares equal in place
+        np.testing.assert_array_equal(table.column(name).to_numpy(), again.column(name).to_numpy())
 
 
 # -- CLI and docs

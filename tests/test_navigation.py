@@ -117,7 +117,7 @@ def test_rule_decides_only_an_empty_horizon_and_decide_equals_act() -> None:
 def test_shipped_policies_fly_the_rule_and_store_it(tmp_path: Path) -> None:
     for h in (5.0, 7.5, 10.0):
         for k in (1, 2):
-            assert load_policy(k, h).nav_rule
+            assert load_policy(k, h).nav_rule in ("destination", "clearance")
     # a sidecar written before the rule existed loads without it
     d = policies_dir()
     assert isinstance(d, Path)
@@ -127,7 +127,10 @@ def test_shipped_policies_fly_the_rule_and_store_it(tmp_path: Path) -> None:
     side = json.loads(src.with_suffix(".json").read_text())
     del side["meta"]["nav_rule"]
     dst.with_suffix(".json").write_text(json.dumps(side))
-    assert not load_policy_file(dst, 1, 10.0).nav_rule
+    assert load_policy_file(dst, 1, 10.0).nav_rule == "off"
+    side["meta"]["nav_rule"] = True  # hasim 0.1 stored a flag: the destination rule
+    dst.with_suffix(".json").write_text(json.dumps(side))
+    assert load_policy_file(dst, 1, 10.0).nav_rule == "destination"
 
 
 def test_closed_loop_returns_to_the_plan_and_keeps_separation() -> None:

@@ -343,7 +343,7 @@ def random_worlds(
 
 def test_vectorised_equals_scalar_reference() -> None:
     rng = np.random.default_rng(1)
-    n_det = n_multi = n_traffic = 0
+    n_det = n_multi = n_traffic = n_closing = n_opening = 0
     for n in (2, 3, 5, 8):
         st, plan = random_worlds(rng, 60, n, 9000.0)
         prev = rng.integers(0, 5, (60, n)).astype(np.int8)
@@ -365,12 +365,14 @@ def test_vectorised_equals_scalar_reference() -> None:
                         "enc_v",
                         "prev_action",
                         "traffic",
+                        "return_conflict",
                         "pitch_cmd",
                     ):
                         assert getattr(o, name)[w, i] == ref[name], (name, w, i)
                     for name in (
                         *("phi_h", "phi_v", "beta_h", "beta_v", "dev_angle", "range_rate"),
-                        *("beta_h_cmd", "beta_v_cmd"),
+                        *("beta_h_cmd", "beta_v_cmd", "course_err", "course_err_cmd"),
+                        *("pitch", "plan_slope"),
                     ):
                         assert abs(getattr(o, name)[w, i] - ref[name]) <= 1e-12, (
                             name,
@@ -378,14 +380,18 @@ def test_vectorised_equals_scalar_reference() -> None:
                             i,
                         )
                     assert abs(o.range_m[w, i] - ref["range_m"]) <= 1e-12 * max(1.0, ref["range_m"])
+                    for name in ("cross_track_m", "alt_offset_m", "speed"):
+                        assert abs(getattr(o, name)[w, i] - ref[name]) <= 1e-6, (name, w, i)
                     assert abs(o.t_los[w, i] - ref["t_los"]) <= 1e-9 * max(1.0, ref["t_los"])
             n_det += int(o.status.sum())
             n_multi += int((o.n_detected >= 2).sum())
             n_traffic += int((o.traffic & (o.status == 0)).sum())
+            n_closing += int((o.return_conflict & (o.status == 0)).sum())
+            n_opening += int((o.traffic & ~o.return_conflict.astype(bool)).sum())
     assert n_det > 300  # the random states exercise detection, not just empty skies
     assert n_traffic > 100  # and traffic in the horizon without a predicted conflict
     assert n_multi > 20  # and the choice among several detected intruders
-    assert n_multi > 20  # and the choice among several detected intruders
+    assert n_closing > 50 and n_opening > 50  # probes in conflict and clear both occur
 
 
 def test_dense_equals_pruned_n300() -> None:

@@ -17,6 +17,7 @@ from hasim.cli.main import main
 from hasim.studies.paper.report import SECTIONS
 from hasim.studies.paper.run import MANIFEST_FILE, REPORT_FILE, STAGES
 from hasim.studies.responsibility.report import FIGURES
+from hasim.studies.scripted.study import CASES
 from hasim.viz.mdhtml import inline, markdown_to_html
 
 
@@ -54,7 +55,8 @@ def test_every_section_in_order(report: str) -> None:
 
 def test_every_figure_embedded_and_not_blank(paper_dir: Path, report: str) -> None:
     scripted_pngs = sorted((paper_dir / "scripted").glob("s*.png"))
-    assert len(scripted_pngs) == 2 * 4 + 2 * 2  # per scenario: 4 plan views, 2 distances
+    # per scenario: a plan view per case, 2 distance figures
+    assert len(scripted_pngs) == 2 * len(CASES) + 2 * 2
     srcs = re.findall(r'<img alt="[^"]*" src="data:image/png;base64,([^"]+)"', report)
     # Fig. 1 + Fig. 5 + Figs. 6-17 + Figs. 18-21
     assert len(srcs) == 1 + 1 + len(scripted_pngs) + len(FIGURES)
@@ -77,7 +79,7 @@ def test_self_contained(report: str) -> None:
 def test_replay_links_resolve(paper_dir: Path, report: str) -> None:
     links = re.findall(r'href="(replays/[^"]+\.html)"', report)
     scripted_runs = [p.parent.name for p in (paper_dir / "scripted").glob("s*_*/summary.json")]
-    assert len(scripted_runs) == 8
+    assert len(scripted_runs) == 2 * len(CASES)
     assert sorted(links) == sorted(
         ["replays/airspace.html", *(f"replays/{r}.html" for r in scripted_runs)]
     )

@@ -119,7 +119,7 @@ def test_summary_has_every_case(scripted: tuple[Path, dict[str, Any]]) -> None:
     assert json.loads((out / "summary.json").read_text()) == doc
     assert set(doc["scenarios"]) == {"s1", "s2"}
     for sc in doc["scenarios"].values():
-        assert list(sc["cases"]) == ["L1vL0", "L2vL1", "L1vL1", "D1vL1"]
+        assert list(sc["cases"]) == ["L1vL0", "L2vL1", "L1vL1", "D1vL1", "D1litvL1"]
         assert sc["first_detection_s"] is not None and not sc["difficult"]
         for c in sc["cases"].values():
             assert c["min_horizontal_nm"] >= 0 and c["min_vertical_ft"] >= 0
@@ -153,13 +153,17 @@ def test_dynamic_level_is_recorded(scripted: tuple[Path, dict[str, Any]]) -> Non
     assert set(lv[:, 0]) == {1, 2}  # the switching stand-in goes to 2 during the conflict
     assert set(lv[:, 1]) == {1}
     assert doc["scenarios"]["s1"]["cases"]["D1vL1"]["levels_flown"]["A"] == [1, 2]
+    literal = doc["scenarios"]["s1"]["cases"]["D1litvL1"]
+    assert literal["levels_flown"]["A"] == [1, 2]  # one level up on the detected conflict
+    cfg = load_scenario(out / "s1_D1litvL1" / "config.toml")
+    assert cfg.aircraft[0].pilot_dynamic_variant == "literal"
 
 
 def test_figures(scripted: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
     out, doc = scripted
     sizes = {"plan": (400, 1000), "horizontal": (500, 700), "vertical": (500, 700)}
     pngs = sorted(out.glob("*.png"))
-    assert len(pngs) == 2 * 4 + 2 * 2
+    assert len(pngs) == 2 * len(CASES) + 2 * 2
     for png in pngs:
         img = imread(png)
         assert img.shape[:2] == sizes[png.stem.rsplit("_", 1)[1]]
@@ -170,4 +174,4 @@ def test_figures(scripted: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
     assert "<!-- BEGIN scripted -->" in text
     assert text == (tmp_path / "docs" / "results.md").read_text()
     md = scripted_markdown(doc, {})
-    assert md.count("| 1 |") == 4 and md.count("| 2 |") == 4
+    assert md.count("| 1 |") == len(CASES) and md.count("| 2 |") == len(CASES)

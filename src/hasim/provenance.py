@@ -6,6 +6,7 @@ figure can be traced back to the code that made it.
 
 from __future__ import annotations
 
+import functools
 import subprocess
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from hasim import __version__
 __all__ = ["code_version"]
 
 
+@functools.lru_cache(maxsize=1)
 def code_version() -> dict[str, str | None]:
     """hasim's version and, when run from a git checkout, ``git describe --always --dirty``."""
     here = Path(__file__).resolve().parent

@@ -16,6 +16,9 @@ Every figure a study reports gets a 95% interval (DESIGN 7). The three estimator
 * :func:`bootstrap_mean_interval`: the percentile bootstrap interval of a mean from a
   seeded generator (deterministic for a given seed), for figures that are not
   proportions and whose distribution is far from normal (minimum separations).
+* :func:`paired_difference`: two binary outcomes on the same units (a static and a
+  dynamic pilot on the same encounters): who was saved, who was lost, the exact
+  conditional interval of the rate difference and McNemar's exact test.
 """
 
 from __future__ import annotations
@@ -31,8 +34,10 @@ from hasim.types import FloatArray
 __all__ = [
     "CONFIDENCE",
     "FigureStats",
+    "PairedDifference",
     "bootstrap_mean_interval",
     "mean_interval",
+    "paired_difference",
     "wilson_interval",
     "z_value",
 ]
@@ -151,3 +156,75 @@ def bootstrap_mean_interval(
     alpha = (1.0 - confidence) / 2.0
     low, high = np.quantile(means, [alpha, 1.0 - alpha])
     return mean, float(low), float(high)
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """Paired binary outcomes of two treatments on the same units (McNemar's design).
+
+    Attributes:
+        n: units (encounters) compared.
+        a_only: units with the event under treatment A only (e.g. static LoS, dynamic not:
+            "saved" by B).
+        b_only: units with the event under B only ("lost" by B).
+        both: units with the event under both.
+        difference: rate under B minus rate under A, ``(b_only - a_only) / n``.
+        ci_low, ci_high: exact conditional interval of the difference: the
+            Clopper-Pearson interval of ``b_only / (a_only + b_only)`` given the
+            discordant count, mapped to the difference.
+        p_value: exact two-sided McNemar p-value (binomial, p = 1/2 over the
+            discordant units); 1 when there are none.
+    """
+
+    n: int
+    a_only: int
+    b_only: int
+    both: int
+    difference: float
+    ci_low: float
+    ci_high: float
+    p_value: float
+
+
+def paired_difference(
+    a: Sequence[bool] | np.ndarray, b: Sequence[bool] | np.ndarray, confidence: float = CONFIDENCE
+) -> PairedDifference:
+    """Compare two paired binary outcomes (A and B on the same units), exactly.
+
+    Only the discordant units carry information on the difference; given their number
+    ``d``, ``b_only`` is binomial(d, pi) and the rate difference is ``d (2 pi - 1) / n``.
+    The Clopper-Pearson bounds of pi give the interval; the McNemar test is the exact
+    binomial test of pi = 1/2.
+
+    >>> r = paired_difference([True] * 30 + [False] * 70, [True] * 5 + [False] * 95)
+    >>> r.a_only, r.b_only, r.difference, r.p_value < 1e-6
+    (25, 0, -0.25, True)
+
+    Raises:
+        ValueError: different lengths, or no units.
+    """
+    x, y = np.asarray(a, dtype=bool), np.asarray(b, dtype=bool)
+    if x.shape != y.shape or x.size == 0:
+        raise ValueError("stats: paired outcomes need two arrays of the same, non-zero length")
+    from scipy.special import bdtr, betaincinv
+
+    n = int(x.size)
+    a_only, b_only = int(np.sum(x & ~y)), int(np.sum(~x & y))
+    both = int(np.sum(x & y))
+    d = a_only + b_only
+    if d == 0:
+        return PairedDifference(n, 0, 0, both, 0.0, 0.0, 0.0, 1.0)
+    alpha = 1.0 - confidence
+    lo = 0.0 if b_only == 0 else float(betaincinv(b_only, d - b_only + 1, alpha / 2))
+    hi = 1.0 if b_only == d else float(betaincinv(b_only + 1, d - b_only, 1 - alpha / 2))
+    p = min(1.0, 2.0 * float(bdtr(min(a_only, b_only), d, 0.5)))
+    return PairedDifference(
+        n,
+        a_only,
+        b_only,
+        both,
+        (b_only - a_only) / n,
+        d * (2 * lo - 1) / n,
+        d * (2 * hi - 1) / n,
+        p,
+    )

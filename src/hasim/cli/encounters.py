@@ -143,11 +143,16 @@ def encounters_command(
     summary = read_summary(out)
     for h in cfg.horizons_nm:
         d = summary["difficult"][f"{h:g}"]
+        by = summary["difficult_by_responders"][f"{h:g}"]
+        labels = ", ".join(f"{k} {100 * (v['rate'] or 0):.1f}%" for k, v in by.items())
         rates = ", ".join(
             f"{p} {100 * (r['los_rate'] or 0):.1f}%"
             for p, r in summary["results"][f"{h:g}"].items()
         )
-        console.print(f"{h:g} nm: difficult {100 * (d['rate'] or 0):.1f}%; LoS {rates}")
+        console.print(
+            f"{h:g} nm: difficult (joint) {100 * (d['rate'] or 0):.1f}%, by responders "
+            f"{labels}; LoS {rates}"
+        )
     console.print(f"{result.timings_s['total']:.1f} s -> {paths['summary.json'].parent}")
     if write_docs:
         doc = write_encounters_docs(summary, docs_dir)

@@ -163,3 +163,8 @@ class FlightPlan:
     def final_target(self) -> FloatArray:
         """(W, N, 3) last waypoint (the destination)."""
         return self.current_target(self.n_waypoints - 1)
+
+    def polyline(self) -> FloatArray:
+        """(W, N, K+1, 3) the planned track's vertices: the start, then the waypoints."""
+        out: FloatArray = np.concatenate([self.start[:, :, None, :], self.waypoints], axis=2)
+        return out

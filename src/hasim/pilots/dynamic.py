@@ -1,28 +1,40 @@
 """Dynamic level-k pilots (paper section III-A, DESIGN 6 "Dynamic level-k").
 
 A dynamic pilot of base level ``b`` (1 or 2) flies the level-``b`` policy until it
-detects a trajectory conflict (intruder status 1, :mod:`hasim.pilots.observation`).
-While a conflict is detected it plays another level; once no conflict is detected
-it returns to ``b``. Levels are capped at 2. Two variants:
+detects a trajectory conflict (intruder status 1, :mod:`hasim.pilots.observation`);
+then it plays the level its reasoning about the intruder gives. Levels are capped at 2
+(paper III-A). Three variants:
 
-``"belief"`` (default; the paper's "agents update their beliefs about their
-opponents", variant B of ``shared/notes/nfq-and-levelk.md`` section 3)
-    Each pilot keeps a belief over its attended intruder's level in {0, 1, 2},
-    starting from ``prior`` (uniform). At every decision where pilot i attends an
-    intruder j, the evidence is which of the level-0/1/2 policies would have taken
-    the action j actually took at the previous decision
-    (``ctx.prev_action[w, j]``), each policy applied to the observation that
-    :func:`~hasim.pilots.observation.observe` computed for j at that decision. The
-    belief adds ``increment`` (0.5) to every matching level and is renormalised; the
-    update is skipped when the three policies predicted the same action (no
-    information) or when j is not a manned aircraft (a UAS has no pilot action). On
-    a conflict i plays the best response to the most likely level m,
-    ``min(m + 1, 2)``. Ties: i keeps its base level when it is the best response to
-    one of the tied levels, otherwise it plays the best response to the highest
-    tied level (:func:`best_response_level`).
+``"belief"`` (default)
+    Each pilot keeps a belief over its attended intruder's level in {0, 1, 2}. A new
+    intruder starts from the *cautious* prior (:data:`CAUTIOUS_PRIOR`: most mass on
+    level 0): once a conflict exists, the pilot does not count on the intruder to
+    manoeuvre for it. At every decision where pilot i attends an intruder j, the
+    evidence is which of the level-0/1/2 policies would have taken the action j
+    actually took at the previous decision (``ctx.prev_action[w, j]``), each policy
+    applied to the observation that :func:`~hasim.pilots.observation.observe`
+    computed for j at that decision; the belief adds ``increment`` (0.5) to every
+    matching level and is renormalised (variant B of
+    ``shared/notes/nfq-and-levelk.md`` section 3). The update is skipped when the
+    three policies predicted the same action (no information) or when j is not a
+    manned aircraft (a UAS has no pilot action). On a conflict i plays the
+    *consistent reply* to the most likely level m (:data:`CONSISTENT_REPLY`): level
+    m + 1, the best response the hierarchy defines, below the top; against a
+    top-level intruder (m = 2), level 1, the level that intruder's own model expects,
+    so that both pilots' assumptions hold (a level-2 pilot is the best response to a
+    level-1 one). Ties: the base level when it is the reply to one of the tied
+    levels, else the reply to the highest tied level (:func:`best_response_level`).
+    The level is *held* while anybody is within the distance horizon
+    (``Observation.traffic``) and goes back to ``b`` once nobody is: switching back
+    to the base policy while the intruder is still close undid the avoidance
+    (measured in docs/pilots.md, "Dynamic level-k").
+``"capped"``
+    The rule of hasim 0.1: uniform prior, reply ``min(m + 1, 2)`` (:data:`CAPPED_REPLY`),
+    level only while a conflict is detected. A base-2 pilot against a level-2
+    intruder stays level 2, so it cannot change the level-k vs level-k outcome.
 ``"literal"``
     On any detected conflict play ``min(b + 1, 2)`` (the paper's Fig. 9 read
-    literally: "one level up").
+    literally: "one level up"), only while the conflict is detected.
 
 Assumptions of the evidence step (documented model choices):
 
@@ -32,7 +44,7 @@ Assumptions of the evidence step (documented model choices):
 * the intruder's destination (its intent, which defines its ideal trajectory and
   hence beta_H, beta_V) is known to i, and j observes with i's own distance horizon
   and field of view (the level policies of one horizon model every intruder);
-* the belief belongs to one intruder: it is reset to ``prior`` when i attends a
+* the belief belongs to one intruder: it is reset to the prior when i attends a
   different aircraft than the one it is about (the first evidence about the new one,
   from the previous decision, is used at once). A decision without an attended
   intruder leaves the belief untouched, so a detection that flickers off and on for
@@ -63,26 +75,50 @@ if TYPE_CHECKING:
     from hasim.pilots.base import PilotPolicy
 
 __all__ = [
-    "BEST_RESPONSE",
+    "CAPPED_REPLY",
+    "CAUTIOUS_PRIOR",
+    "CONSISTENT_REPLY",
     "DEFAULT_INCREMENT",
     "MAX_LEVEL",
+    "REPLIES",
+    "UNIFORM_PRIOR",
+    "VARIANTS",
     "DynamicLevelK",
     "LevelActor",
+    "Reply",
     "Variant",
     "best_response_level",
     "with_current_levels",
 ]
 
-Variant = Literal["belief", "literal"]
+Variant = Literal["belief", "capped", "literal"]
+VARIANTS: tuple[str, ...] = ("belief", "capped", "literal")
+"""The dynamic variants (module docstring); ``"belief"`` is the default."""
+Reply = Literal["consistent", "capped"]
 MAX_LEVEL: int = 2
 """Levels are capped at 2 (paper III-A)."""
 N_LEVELS: int = MAX_LEVEL + 1
-BEST_RESPONSE: IntArray = np.minimum(np.arange(N_LEVELS) + 1, MAX_LEVEL).astype(np.int64)
-"""Best response to an intruder of level m: ``min(m + 1, 2)``, indexed by m."""
+CONSISTENT_REPLY: IntArray = np.array([1, 2, 1], dtype=np.int64)
+"""Level played against an intruder of level m (indexed by m): m + 1 below the top,
+and 1 against a top-level intruder (the level its own model expects)."""
+CAPPED_REPLY: IntArray = np.minimum(np.arange(N_LEVELS) + 1, MAX_LEVEL).astype(np.int64)
+"""The 0.1 rule: ``min(m + 1, 2)``, indexed by m."""
+REPLIES: dict[str, IntArray] = {"consistent": CONSISTENT_REPLY, "capped": CAPPED_REPLY}
+"""Reply tables by name."""
+CAUTIOUS_PRIOR: tuple[float, float, float] = (0.5, 0.25, 0.25)
+"""Prior of the belief variant over a new intruder's level (0, 1, 2): most mass on 0."""
+UNIFORM_PRIOR: tuple[float, float, float] = (1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0)
+"""Prior of the capped variant."""
 DEFAULT_INCREMENT: float = 0.5
 """Belief mass added to each level whose prediction matched (variant B of the notes)."""
 TIE_RTOL: float = 1e-12
 """Beliefs within this relative distance of the maximum count as tied (rounding only)."""
+_DEFAULTS: dict[str, tuple[tuple[float, float, float], Reply, bool]] = {
+    "belief": (CAUTIOUS_PRIOR, "consistent", True),
+    "capped": (UNIFORM_PRIOR, "capped", False),
+    "literal": (UNIFORM_PRIOR, "capped", False),
+}
+"""Per variant: default prior, reply table and hold."""
 
 
 @runtime_checkable
@@ -96,24 +132,26 @@ class LevelActor(Protocol):
         ...
 
 
-def best_response_level(belief: FloatArray, base_level: int) -> Int8Array:
-    """The level a belief-variant pilot plays on a conflict, (...,) int8.
+def best_response_level(
+    belief: FloatArray, base_level: int, reply: IntArray = CONSISTENT_REPLY
+) -> Int8Array:
+    """The level a belief pilot plays on a conflict, (...,) int8.
 
-    ``min(m + 1, 2)`` for the most likely intruder level ``m = argmax belief``. On a
-    tie the base level is kept when it is the best response to one of the tied
-    levels (the base level's own assumption about the intruder, level ``b - 1``,
-    is not contradicted by the evidence); otherwise the best response to the
-    highest tied level is played.
+    ``reply[m]`` for the most likely intruder level ``m = argmax belief``. On a tie
+    the base level is kept when it is the reply to one of the tied levels (the
+    evidence does not contradict what the base level assumes); otherwise the reply to
+    the highest tied level is played.
 
     Args:
         belief: (..., 3) probabilities of the intruder being level 0, 1, 2.
         base_level: the pilot's base level (1 or 2).
+        reply: (3,) level played against each intruder level (:data:`REPLIES`).
     """
     top = belief.max(axis=-1, keepdims=True)
     tied = belief >= top - TIE_RTOL * np.abs(top)
-    keep = np.any(tied & (BEST_RESPONSE == base_level), axis=-1)
+    keep = np.any(tied & (reply == base_level), axis=-1)
     highest = MAX_LEVEL - np.argmax(tied[..., ::-1], axis=-1)
-    out: Int8Array = np.where(keep, base_level, BEST_RESPONSE[highest]).astype(np.int8)
+    out: Int8Array = np.where(keep, base_level, reply[highest]).astype(np.int8)
     return out
 
 
@@ -126,9 +164,14 @@ class DynamicLevelK:
             sequence indexed by level or a mapping level -> policy.
         obs_params: observation parameters (default: the level-1 policy's
             ``obs_params`` if it has one, else :class:`ObservationParams`).
-        variant: ``"belief"`` (default) or ``"literal"`` (module docstring).
+        variant: ``"belief"`` (default), ``"capped"`` or ``"literal"`` (module docstring).
         increment: belief mass added to each matching level before renormalising.
-        prior: initial belief over the intruder's level (0, 1, 2); normalised.
+        prior: initial belief over a new intruder's level (0, 1, 2); normalised
+            (default: the variant's, :data:`CAUTIOUS_PRIOR` for ``"belief"``).
+        reply: the reply table of the belief (``"consistent"`` or ``"capped"``;
+            default: the variant's).
+        hold: keep a conflict's level while anybody is within the horizon (default:
+            the variant's, on for ``"belief"``).
         name: policy name (default ``"dynamic"``).
 
     Attributes:
@@ -141,7 +184,7 @@ class DynamicLevelK:
         evidence: (W, N) True where the last decision updated the belief.
         prev_obs: the observation of the previous decision (None before the first).
         prev_pred: (3, W, N) each level policy's action for every aircraft at the
-            previous decision (belief variant; None before the first).
+            previous decision (belief variants; None before the first).
     """
 
     def __init__(
@@ -152,14 +195,16 @@ class DynamicLevelK:
         variant: Variant = "belief",
         *,
         increment: float = DEFAULT_INCREMENT,
-        prior: Sequence[float] = (1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0),
+        prior: Sequence[float] | None = None,
+        reply: Reply | None = None,
+        hold: bool | None = None,
         name: str = "dynamic",
     ) -> None:
         if base_level not in (1, 2):
             raise ValueError(f"dynamic pilot: base_level must be 1 or 2, got {base_level!r}")
-        if variant not in ("belief", "literal"):
+        if variant not in VARIANTS:
             raise ValueError(
-                f"dynamic pilot: variant must be 'belief' or 'literal', got {variant!r}"
+                f"dynamic pilot: variant must be one of {', '.join(VARIANTS)}, got {variant!r}"
             )
         if not (math.isfinite(increment) and increment > 0):
             raise ValueError(f"dynamic pilot: increment must be > 0, got {increment!r}")
@@ -171,21 +216,29 @@ class DynamicLevelK:
         for k, p in pol.items():
             if getattr(p, "level", k) != k:
                 raise ValueError(f"dynamic pilot: policy given for level {k} has level {p.level}")
-        pr = np.asarray(prior, dtype=np.float64)
+        d_prior, d_reply, d_hold = _DEFAULTS[variant]
+        pr = np.asarray(d_prior if prior is None else prior, dtype=np.float64)
         if pr.shape != (N_LEVELS,) or not np.all(np.isfinite(pr)) or np.any(pr <= 0):
             raise ValueError(f"dynamic pilot: prior must be 3 positive numbers, got {prior!r}")
+        reply = d_reply if reply is None else reply
+        if reply not in REPLIES:
+            raise ValueError(f"dynamic pilot: reply must be one of {', '.join(REPLIES)}")
         self.name = name
         self.base_level = int(base_level)
         self.variant: Variant = variant
         self.increment = float(increment)
         self.prior: FloatArray = pr / pr.sum()
+        self.reply: Reply = reply
+        self.reply_table: IntArray = REPLIES[reply]
+        self.hold = d_hold if hold is None else bool(hold)
         self.policies: tuple[LevelActor, ...] = tuple(pol[k] for k in range(N_LEVELS))
         if obs_params is None:
             own = getattr(self.policies[1], "obs_params", None)
             obs_params = own if isinstance(own, ObservationParams) else ObservationParams()
         self.obs_params = obs_params
         up = min(self.base_level + 1, MAX_LEVEL)
-        self._needed = (0, 1, 2) if variant == "belief" else tuple(sorted({self.base_level, up}))
+        literal = variant == "literal"
+        self._needed = tuple(sorted({self.base_level, up})) if literal else (0, 1, 2)
         self.current_level: Int8Array = np.zeros((0, 0), np.int8)
         self.belief: FloatArray = np.zeros((0, 0, N_LEVELS))
         self.belief_about: IntArray = np.zeros((0, 0), np.int64)
@@ -196,7 +249,7 @@ class DynamicLevelK:
     def __repr__(self) -> str:
         return (
             f"DynamicLevelK(base_level={self.base_level}, variant={self.variant!r}, "
-            f"horizon_m={self.obs_params.horizon_m})"
+            f"reply={self.reply!r}, hold={self.hold}, horizon_m={self.obs_params.horizon_m})"
         )
 
     def _init(self, w: int, n: int) -> None:
@@ -255,15 +308,18 @@ class DynamicLevelK:
         att = obs.intruder
         has = ctx.controlled & (obs.status == 1) & (att >= 0)
         j = np.where(att >= 0, att, 0).astype(np.int64)
-        if self.variant == "belief":
+        if self.variant == "literal":
+            on_conflict = np.full(shape, min(self.base_level + 1, MAX_LEVEL), np.int8)
+        else:
             new = has & (att != self.belief_about)
             self.belief = np.where(new[..., None], self.prior, self.belief)
             self.belief_about = np.where(new, att, self.belief_about)
             self._update_belief(ctx, has, j)
-            on_conflict = best_response_level(self.belief, self.base_level)
-        else:
-            on_conflict = np.full(shape, min(self.base_level + 1, MAX_LEVEL), np.int8)
-        level = np.where(has, on_conflict, self.base_level).astype(np.int8)
+            on_conflict = best_response_level(self.belief, self.base_level, self.reply_table)
+        idle: Int8Array = np.full(shape, self.base_level, np.int8)
+        if self.hold:  # keep the conflict's level while anybody is within the horizon
+            idle = np.where(ctx.controlled & (obs.traffic == 1), self.current_level, idle)
+        level = np.where(has, on_conflict, idle).astype(np.int8)
         acts = {k: self._act(ctx, k, obs) for k in self._needed}
         action = np.full(shape, STRAIGHT, np.int8)
         for k, a in acts.items():
@@ -271,7 +327,7 @@ class DynamicLevelK:
         action = np.where(ctx.controlled, action, STRAIGHT).astype(np.int8)
         self.current_level = level
         self.prev_obs = obs
-        if self.variant == "belief":
+        if self.variant != "literal":
             self.prev_pred = np.stack([acts[0], acts[1], acts[2]])
         return action
 

@@ -9,13 +9,17 @@ counterpart with the same :meth:`~LevelKPolicy.act_from_obs` API (always straigh
 so that a dynamic level-k rule can ask every level "what would you do here?" in the
 same way; :func:`hasim.pilots.policy_store.level_policy` returns either.
 
-Navigation rule (on for the shipped policies, stored in the sidecar): a pilot with
-nobody within its distance horizon in any direction (:attr:`Observation.traffic` 0)
-and no intruder detected flies its plan: :func:`navigation_actions` picks the action
-that brings its commanded heading and pitch closest to the ideal line to its
-destination. The network decides whenever anybody is within the horizon. Without
-it, the sign observation cannot tell "just after an avoidance" from "long after" and
-the learned policies held their avoidance pitch for good (docs/pilots.md, "Known limitations").
+Navigation rules (``nav_rule``, stored in the sidecar). ``"clearance"`` (the shipped
+policies): once the conflict has passed (no intruder detected, and the return probe
+clear: :func:`hasim.pilots.clearance.clearance_mask`) the pilot flies back
+to its planned track and level (:func:`hasim.pilots.clearance.clearance_actions`).
+``"destination"`` (hasim 0.1): with nobody within the horizon in any direction
+(:attr:`Observation.traffic` 0) and no intruder detected, :func:`navigation_actions`
+picks the action that brings its commanded heading and pitch closest to the ideal
+line to its destination. ``"off"``: the network decides everywhere. Without a rule,
+the sign observation cannot tell "just after an avoidance" from "long after" and the
+learned policies held their avoidance pitch for good (docs/pilots.md, "Known
+limitations").
 
 Ties between equal Q-values go to the lowest action index (``np.argmax``), so the
 greedy policy is deterministic. An optional Boltzmann temperature (Q units, i.e.
@@ -43,6 +47,7 @@ from hasim.pilots.actions import (
     UP,
 )
 from hasim.pilots.base import DecisionContext
+from hasim.pilots.clearance import ClearanceParams, clearance_actions, clearance_mask
 from hasim.pilots.encoding import EncodingMode, encode_all_actions
 from hasim.pilots.mlp import QFunction
 from hasim.pilots.observation import Observation, ObservationParams
@@ -51,8 +56,10 @@ from hasim.units import deg_to_rad, nm_to_m
 
 __all__ = [
     "DEFAULT_GOAL_ANGLE_RAD",
+    "NAV_RULES",
     "Level0Policy",
     "LevelKPolicy",
+    "NavRule",
     "ValueTransform",
     "in_goal_region",
     "navigation_actions",
@@ -63,6 +70,9 @@ __all__ = [
 ]
 
 
+NavRule = Literal["off", "destination", "clearance"]
+"""What a pilot flies where its network does not decide (module docstring)."""
+NAV_RULES: tuple[str, ...] = ("off", "destination", "clearance")
 ValueTransform = Literal["none", "sqrt"]
 """How the network output relates to Q: ``"none"`` (it is Q) or ``"sqrt"`` (it is h(Q))."""
 _H_EPS: float = 1e-3
@@ -173,9 +183,10 @@ class LevelKPolicy:
             Q-value of straight is known to be the best (0); the network decides
             everywhere else. On by default (it is how the policies are trained).
         goal_angle_rad: angle tolerance of the goal region, rad (:func:`in_goal_region`).
-        nav_rule: fly the plan with nobody within the horizon
-            (:func:`navigation_actions`); the network decides otherwise. Off by
-            default (a bare Q-function); the shipped policies store it on.
+        nav_rule: ``"clearance"``, ``"destination"`` or ``"off"`` (module docstring;
+            ``True``/``False`` are read as ``"destination"``/``"off"``). Off by
+            default (a bare Q-function); the shipped policies store theirs.
+        clearance: parameters of the clearance rule.
         transform: the network output is Q (``"none"``) or h(Q) (``"sqrt"``, see
             :func:`value_transform`); :meth:`q_values` always returns Q.
         name: policy name (default ``"level{level}"``).
@@ -199,7 +210,8 @@ class LevelKPolicy:
         goal_rule: bool = True,
         transform: ValueTransform = "none",
         goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD,
-        nav_rule: bool = False,
+        nav_rule: NavRule | bool = "off",
+        clearance: ClearanceParams | None = None,
     ) -> None:
         if level not in (1, 2):
             raise ValueError(f"level-k: a learned policy has level 1 or 2, got {level}")
@@ -214,7 +226,12 @@ class LevelKPolicy:
         self.temperature = float(temperature)
         self.goal_rule = bool(goal_rule)
         self.goal_angle_rad = float(goal_angle_rad)
-        self.nav_rule = bool(nav_rule)
+        if isinstance(nav_rule, bool):
+            nav_rule = "destination" if nav_rule else "off"
+        if nav_rule not in NAV_RULES:
+            raise ValueError(f"level-k: unknown navigation rule {nav_rule!r}")
+        self.nav_rule: NavRule = nav_rule
+        self.clearance = ClearanceParams() if clearance is None else clearance
         if transform not in ("none", "sqrt"):
             raise ValueError(f"level-k: unknown value transform {transform!r}")
         self.transform: ValueTransform = transform
@@ -252,8 +269,10 @@ class LevelKPolicy:
         """``rows`` without the pilots a rule decides."""
         if self.goal_rule:
             rows = rows & ~in_goal_region(obs, self.goal_angle_rad)
-        if self.nav_rule:
+        if self.nav_rule == "destination":
             rows = rows & ~navigation_mask(obs)
+        elif self.nav_rule == "clearance":
+            rows = rows & ~clearance_mask(obs)
         return rows
 
     def _network(
@@ -271,8 +290,13 @@ class LevelKPolicy:
         """Apply the goal and navigation rules to the network's actions."""
         if self.goal_rule:
             act = np.where(in_goal_region(obs, self.goal_angle_rad), STRAIGHT, act).astype(np.int8)
-        if self.nav_rule:
+        if self.nav_rule == "destination":
             act = np.where(navigation_mask(obs), navigation_actions(obs), act).astype(np.int8)
+        elif self.nav_rule == "clearance":
+            mask = clearance_mask(obs)
+            if np.any(mask):
+                guide = clearance_actions(obs, self.clearance)
+                act = np.where(mask, guide, act).astype(np.int8)
         return act
 
     def _choose(self, qv: FloatArray, rng: np.random.Generator | None) -> Int8Array:

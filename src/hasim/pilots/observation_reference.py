@@ -8,12 +8,13 @@ asserts that both give the same observation for every pilot of random traffic.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from hasim.dynamics.state import AircraftState, FlightPlan
 from hasim.geometry.cpa import V_EPS
 from hasim.geometry.cylinder import T_BIG
-from hasim.pilots.actions import STRAIGHT
+from hasim.pilots.actions import PITCH_STEP_RAD, STRAIGHT, TURN_RAD
 from hasim.pilots.observation import OBSERVATION_FIELDS, ObservationParams
 from hasim.types import Int8Array
 
@@ -45,6 +46,91 @@ def _cyl_interval(r: list[float], v: list[float], d: float, h: float) -> tuple[f
     return max(h_in, v_in), min(h_out, v_out)
 
 
+def _wrap(a: float) -> float:
+    """Angle in (-pi, pi]."""
+    r = math.remainder(a, 2 * math.pi)
+    return math.pi if r == -math.pi else r
+
+
+def _track(p: list[float], plan: FlightPlan, w: int, i: int) -> dict[str, float]:
+    """Offsets from the plan polyline, segment by segment (the nearest one wins)."""
+    verts = [[float(x) for x in plan.start[w, i]]]
+    verts += [[float(x) for x in v] for v in plan.waypoints[w, i]]
+    best: tuple[float, dict[str, float]] | None = None
+    for a, b in itertools.pairwise(verts):
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        length = math.hypot(dx, dy)
+        if length == 0.0:
+            d = math.hypot(p[0] - a[0], p[1] - a[1])
+            cand = {"cross_track_m": d, "alt_offset_m": p[2] - a[2], "course": 0.0}
+            cand["plan_slope"] = 0.0
+        else:
+            # rotate p - a into the segment's frame: along (x) and to the right (y)
+            course = math.atan2(dx, dy)
+            rx, ry = p[0] - a[0], p[1] - a[1]
+            along = rx * math.sin(course) + ry * math.cos(course)
+            right = rx * math.cos(course) - ry * math.sin(course)
+            u = min(max(along / length, 0.0), 1.0)
+            d = math.hypot(rx - u * dx, ry - u * dy)
+            z = a[2] + u * (b[2] - a[2])
+            cand = {"cross_track_m": right, "alt_offset_m": p[2] - z, "course": course}
+            cand["plan_slope"] = math.atan2(b[2] - a[2], length)
+        if best is None or d < best[0]:
+            best = (d, cand)
+    assert best is not None
+    return best[1]
+
+
+def _back(state: AircraftState, plan: FlightPlan, w: int, i: int) -> dict[str, list[float]]:
+    """Aircraft i's way back: its foot, the track velocity, the rejoin point, the leg."""
+    p = [float(x) for x in state.pos[w, i]]
+    s = math.sqrt(sum(float(x) ** 2 for x in state.vel[w, i]))
+    tr = _track(p, plan, w, i)
+    c, g, xt, ht = tr["course"], tr["plan_slope"], tr["cross_track_m"], tr["alt_offset_m"]
+    foot = [p[0] - xt * math.cos(c), p[1] + xt * math.sin(c), p[2] - ht]
+    vp = [s * math.sin(c) * math.cos(g), s * math.cos(c) * math.cos(g), s * math.sin(g)]
+    ahead = max(abs(xt) / math.tan(TURN_RAD), abs(ht) / math.tan(PITCH_STEP_RAD))
+    rejoin = [foot[0] + ahead * math.sin(c), foot[1] + ahead * math.cos(c)]
+    rejoin.append(foot[2] + ahead * math.tan(g))
+    leg = [rejoin[k] - p[k] for k in range(3)]
+    t1 = math.sqrt(sum(x * x for x in leg)) / max(s, 1e-9)
+    u = [x / max(t1, 1e-9) for x in leg]
+    return {"p": p, "foot": foot, "vp": vp, "rejoin": rejoin, "t1": [t1], "u": u}
+
+
+def _conflict(r: list[float], v: list[float], d: float, h: float, horizon: float) -> bool:
+    t_in, t_out = _cyl_interval(r, v, d, h)
+    return t_in < t_out and t_in < horizon and t_out > 0.0
+
+
+def _return_blocked(
+    state: AircraftState, plan: FlightPlan, p: ObservationParams, w: int, i: int, j: int
+) -> bool:
+    """Aircraft i's return probe against j (the rule of ``Observation.return_conflict``)."""
+    a, b = _back(state, plan, w, i), _back(state, plan, w, j)
+    va, vb = [float(x) for x in state.vel[w, i]], [float(x) for x in state.vel[w, j]]
+    d, h, probe = p.return_margin * p.los_h_m, p.return_margin * p.los_v_m, p.return_probe_s
+
+    def sub(x: list[float], y: list[float]) -> list[float]:
+        return [x[k] - y[k] for k in range(3)]
+
+    band_a = sorted((a["p"][2], a["foot"][2]))
+    band_b = sorted((b["p"][2], b["foot"][2]))
+    gap = max(band_b[0] - band_a[1], band_a[0] - band_b[1])
+    r = sub(b["p"], a["p"])
+    if math.hypot(r[0], r[1]) < p.los_h_m and gap < p.los_v_m:
+        return True  # the two returns would cross each other's level
+    if _conflict(r, sub(vb, va), d, h, probe):
+        return True  # as they fly now
+    if _conflict(sub(b["foot"], a["foot"]), sub(b["vp"], a["vp"]), d, h, probe):
+        return True  # both back on their tracks
+    t1 = a["t1"][0]
+    if _conflict(r, sub(vb, a["u"]), d, h, min(t1, probe)):
+        return True  # i on its way back, j as it flies
+    later = [b["p"][k] + vb[k] * t1 - a["rejoin"][k] for k in range(3)]
+    return t1 < probe and _conflict(later, sub(vb, a["vp"]), d, h, max(probe - t1, 0.0))
+
+
 def observe_scalar(
     state: AircraftState,
     plan: FlightPlan,
@@ -67,7 +153,9 @@ def observe_scalar(
     if not bool(state.active[w, i]):
         return out
     found: list[tuple[float, float, int, float, float, float, float, float, float]] = []
-    traffic = 0
+    traffic = ret = 0
+    track = _track(pi_, plan, w, i)
+    speed = math.sqrt(sum(x * x for x in vi))
     for j in range(state.n_aircraft):
         if j == i or not bool(state.active[w, j]):
             continue
@@ -87,7 +175,10 @@ def observe_scalar(
         predicted = t_in < t_out and t_in < p.window_s and t_out > 0.0
         in_sector = dist < p.horizon_m and abs(phi_h) <= p.half_angle_h_rad
         in_sector = in_sector and abs(phi_v) <= p.half_angle_v_rad
-        traffic = 1 if (los_now or dist < p.horizon_m) else traffic
+        near = los_now or dist < p.horizon_m
+        traffic = 1 if near else traffic
+        if near and not ret and _return_blocked(state, plan, p, w, i, j):
+            ret = 1
         if los_now or (in_sector and rv < 0.0 and predicted):
             t_los = 0.0 if los_now else max(t_in, 0.0)
             psi_j = math.atan2(float(state.vel[w, j, 0]), float(state.vel[w, j, 1]))
@@ -106,7 +197,13 @@ def observe_scalar(
 
     out.update(beta_h=beta_h, beta_v=beta_v, sgn_beta_h=sgn(beta_h), sgn_beta_v=sgn(beta_v))
     out.update(dev_angle=math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot))
-    out.update(prev_action=int(prev_action[w, i]), traffic=traffic)
+    out.update(prev_action=int(prev_action[w, i]), traffic=traffic, return_conflict=ret)
+    out.update(track, speed=speed, pitch=th)
+    out.update(
+        course_err=_wrap(psi - out["course"]),
+        course_err_cmd=_wrap(float(state.psi_cmd[w, i]) - out["course"]),
+    )
+    del out["course"]
     psi_c, th_c = float(state.psi_cmd[w, i]), float(state.theta_cmd[w, i])
     bh_c = math.remainder(psi_c - math.atan2(d[0], d[1]), 2 * math.pi)
     out.update(beta_h_cmd=math.pi if bh_c == -math.pi else bh_c, pitch_cmd=th_c)

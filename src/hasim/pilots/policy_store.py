@@ -78,6 +78,11 @@ def available_policies() -> list[tuple[int, float]]:
     return sorted(found)
 
 
+_LATER_OBS_FIELDS: tuple[str, ...] = ("return_probe_s", "return_margin")
+"""Observation parameters added after the first policies were written; they gate the
+navigation rules, never the network's inputs, so an older sidecar takes the default."""
+
+
 def _obs_params_json(horizon_nm: float) -> dict[str, float]:
     return {k: float(v) for k, v in dataclasses.asdict(obs_params_for(horizon_nm)).items()}
 
@@ -131,7 +136,8 @@ def load_policy_file(
         # files written before the goal angle was stored used the sign deadband (1 deg)
         goal_angle = float(meta.get("goal_angle_rad", stored["beta_deadband_rad"]))
         # files written before the navigation rule existed flew without it
-        nav = bool(meta.get("nav_rule", False))
+        nav_raw = meta.get("nav_rule", False)
+        nav = nav_raw if isinstance(nav_raw, str) else ("destination" if nav_raw else "off")
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: policy sidecar lacks a valid field ({exc!r})") from None
     if level is not None and lev != level:
@@ -139,6 +145,8 @@ def load_policy_file(
     if horizon_nm is not None and not math.isclose(hor, horizon_nm, rel_tol=1e-12):
         raise ValueError(f"{path}: policy for a {hor:g} nm horizon, expected {horizon_nm:g} nm")
     expected = _obs_params_json(hor)
+    for key in _LATER_OBS_FIELDS:  # added after the file was written: not network inputs
+        stored.setdefault(key, expected[key])
     if stored != expected:
         diff = sorted(
             k for k in expected.keys() | stored.keys() if stored.get(k) != expected.get(k)
@@ -158,7 +166,7 @@ def load_policy_file(
         goal_rule=goal,
         transform=tra,  # type: ignore[arg-type]
         goal_angle_rad=goal_angle,
-        nav_rule=nav,
+        nav_rule=nav,  # type: ignore[arg-type]  # checked by LevelKPolicy
     )
 
 

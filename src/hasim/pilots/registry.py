@@ -16,7 +16,7 @@ from typing import cast
 
 from hasim.io import UserError
 from hasim.pilots.base import PilotPolicy
-from hasim.pilots.dynamic import DynamicLevelK, LevelActor, Variant
+from hasim.pilots.dynamic import VARIANTS, DynamicLevelK, LevelActor, Variant
 from hasim.pilots.level0 import Level0
 
 __all__ = [
@@ -35,7 +35,7 @@ KNOWN_HORIZONS_NM: tuple[float, ...] = (5.0, 7.5, 10.0)
 """Distance horizons with trained policies, nm (paper IV-A)."""
 DEFAULT_HORIZON_NM: float = 10.0
 """Default distance horizon, nm (paper's scripted encounters)."""
-KNOWN_VARIANTS: tuple[str, ...] = ("belief", "literal")
+KNOWN_VARIANTS: tuple[str, ...] = VARIANTS
 """Dynamic level-k variants (:mod:`hasim.pilots.dynamic`)."""
 _LEVELS: dict[str, int] = {"level0": 0, "level1": 1, "level2": 2}
 _NAMES: tuple[str, ...] = ("level0", "level1", "level2", "dynamic")
@@ -127,7 +127,8 @@ def get_pilot(
         name: ``"level0"``, ``"level1"``, ``"level2"`` or ``"dynamic"``.
         horizon_nm: distance horizon of the trained policies, nm (5, 7.5, 10).
         base_level: base level of a dynamic pilot (1 or 2; ignored otherwise).
-        variant: dynamic variant, ``"belief"`` or ``"literal"`` (ignored otherwise).
+        variant: dynamic variant, ``"belief"``, ``"capped"`` or ``"literal"`` (ignored
+            otherwise).
 
     Raises:
         ValueError: an unknown name, horizon, base level or variant.
@@ -147,7 +148,9 @@ def get_pilot(
     if base_level not in (1, 2):
         raise ValueError(f"pilot: a dynamic pilot's base level must be 1 or 2, got {base_level!r}")
     if variant not in KNOWN_VARIANTS:
-        raise ValueError(f"pilot: unknown dynamic variant {variant!r}; known: belief, literal")
+        raise ValueError(
+            f"pilot: unknown dynamic variant {variant!r}; known: {', '.join(KNOWN_VARIANTS)}"
+        )
     levels = [level_policy_for(k, h) for k in (0, 1, 2)]
     return DynamicLevelK(base_level, levels, variant=cast(Variant, variant))
 

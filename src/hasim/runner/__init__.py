@@ -14,8 +14,9 @@ The machinery every study runs on, and no science of its own:
 Imports: scenarios, sim and the foundation; never a study (a study's run kind is
 imported by name, lazily) and never the CLI.
 
->>> from hasim.runner import run_sweep  # doctest: +SKIP
->>> run_sweep("scenario.toml", {"saa.resolver": ["fasano", "mujumdar"]}, range(100), "out")
+>>> from hasim.runner import run_sweep
+>>> sets = {"saa.resolver": ["fasano", "mujumdar"]}
+>>> run_sweep("scenario.toml", sets, range(100), "out")  # doctest: +SKIP
 
 See ``docs/studies.md`` for the study directory and the backends.
 """

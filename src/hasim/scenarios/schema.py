@@ -303,8 +303,8 @@ class AircraftConfig(_Model):
         None,
         description="Pilot distance horizon d_h, nm: 5, 7.5 or 10 (default 10; level0 ignores it).",
     )
-    pilot_dynamic_variant: Literal["belief", "literal"] | None = Field(
-        None, description='Dynamic pilot: "belief" (default) or "literal" (DESIGN 6).'
+    pilot_dynamic_variant: Literal["belief", "capped", "literal"] | None = Field(
+        None, description='Dynamic pilot: "belief" (default), "capped" or "literal" (DESIGN 6).'
     )
 
     @model_validator(mode="before")

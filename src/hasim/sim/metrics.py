@@ -19,6 +19,7 @@ import numpy as np
 
 from hasim.dynamics.state import AircraftState, FlightPlan
 from hasim.geometry.pruning import pairs_within
+from hasim.geometry.track import track_offsets
 from hasim.sim.params import SimParams
 from hasim.types import BoolArray, FloatArray, IntArray
 
@@ -32,11 +33,6 @@ __all__ = [
 
 PAIR_TYPES: tuple[str, ...] = ("manned_manned", "manned_uas", "uas_uas")
 """Pair type index = kind_i + kind_j (MANNED = 0, UAS = 1)."""
-
-
-def _plan_polyline(plan: FlightPlan) -> FloatArray:
-    """(W, N, K+1, 3) vertices: start then the waypoints."""
-    return np.concatenate([plan.start[:, :, None, :], plan.waypoints], axis=2)
 
 
 def polyline_offsets(p: FloatArray, verts: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -54,27 +50,8 @@ def polyline_offsets(p: FloatArray, verts: FloatArray) -> tuple[FloatArray, Floa
         the along-path (horizontal) distance from the first vertex to that foot, and the
         point's height above the foot (negative below).
     """
-    a = verts[..., :-1, :2]
-    b = verts[..., 1:, :2]
-    ab = b - a
-    seg_len2 = np.einsum("...k,...k->...", ab, ab)
-    ap = p[..., None, :2] - a
-    u = np.einsum("...k,...k->...", ap, ab) / np.where(seg_len2 > 0, seg_len2, 1.0)
-    u = np.clip(np.where(seg_len2 > 0, u, 0.0), 0.0, 1.0)
-    foot = a + ab * u[..., None]
-    diff = p[..., None, :2] - foot
-    d = np.sqrt(np.einsum("...k,...k->...", diff, diff))
-    seg_len = np.sqrt(seg_len2)
-    cum = np.concatenate([np.zeros((*seg_len.shape[:-1], 1)), np.cumsum(seg_len, -1)], -1)
-    k = np.argmin(d, axis=-1)[..., None]
-    dist = np.take_along_axis(d, k, -1)[..., 0]
-    prog = (
-        np.take_along_axis(cum[..., :-1], k, -1)[..., 0]
-        + np.take_along_axis(u * seg_len, k, -1)[..., 0]
-    )
-    za, zb = verts[..., :-1, 2], verts[..., 1:, 2]
-    z_foot = np.take_along_axis(za + u * (zb - za), k, -1)[..., 0]
-    return dist, prog, p[..., 2] - z_foot
+    t = track_offsets(p, verts)
+    return t.distance, t.progress, t.height
 
 
 def polyline_distance(p: FloatArray, verts: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -161,7 +138,7 @@ class MetricsAccumulator:
         self.params = params
         self.n = n
         self.kind = state.kind.astype(np.int64)
-        self.verts = _plan_polyline(plan)
+        self.verts = plan.polyline()
         self.dense = n <= params.dense_pair_limit
         self.los_events = np.zeros((w, 3), np.int64)
         self.nmac_events = np.zeros((w, 3), np.int64)

@@ -29,7 +29,13 @@ from hasim.pilots.policy_store import (
     policy_filename,
     save_policy,
 )
-from hasim.pilots.training.trainer import RoundStats, TrainingConfig, TrainingResult, train_level
+from hasim.pilots.training.trainer import (
+    RoundStats,
+    TrainingConfig,
+    TrainingResult,
+    stable_round,
+    train_level,
+)
 from hasim.provenance import code_version
 from hasim.stats import wilson_interval
 
@@ -53,7 +59,6 @@ def shipped_config(
     return dataclasses.replace(base, **overrides)
 
 
-@functools.lru_cache(maxsize=1)
 def _rate_json(rate: float, n: int) -> dict[str, Any]:
     if not math.isfinite(rate):
         return {"los": None, "n": n, "rate": None, "ci95": None}
@@ -93,9 +98,21 @@ def policy_meta(
                 "los_vs_self": s.checkpoint.los_vs_self
                 if math.isfinite(s.checkpoint.los_vs_self)
                 else None,
+                "deviation_nm": s.checkpoint.deviation_nm,
             }
             for s in result.history
         ],
+        "convergence": {
+            "rule": "validation LoS vs level k-1 of the last `window` rounds all inside the "
+            "95% Wilson interval of their mean",
+            "window": config.stable_window,
+            "stable_from_round": stable_round(
+                [s.checkpoint.los_vs_prev for s in result.history],
+                n,
+                config.stable_window,
+            ),
+            "rounds_run": len(result.history),
+        },
     }
 
 

@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -41,6 +41,7 @@ from hasim.pilots.levelk import (
     DEFAULT_GOAL_ANGLE_RAD,
     Level0Policy,
     LevelKPolicy,
+    NavRule,
     ValueTransform,
     obs_params_for,
 )
@@ -60,6 +61,7 @@ from hasim.pilots.training.nfq import TransitionStore, sign15_hint_to_goal
 from hasim.pilots.training.reward import N_COMPONENTS
 from hasim.pilots.training.rprop import RpropConfig, Variant
 from hasim.scenarios.encounters import EncounterParams
+from hasim.stats import wilson_interval
 from hasim.types import BoolArray
 from hasim.units import m_to_nm
 
@@ -113,11 +115,14 @@ class TrainingConfig:
             absorbing with value 0 (Riedmiller's S+) and the trainee flies straight
             there, as the run-time policy does.
         goal_angle_rad: angle tolerance of the goal region, rad (3 deg).
-        nav_rule: the trained policy flies the navigation rule
-            (:func:`~hasim.pilots.levelk.navigation_actions`: nobody within the horizon,
-            fly the plan), in validation and in the saved file. The trainee's
+        nav_rule: the navigation rule the trained policy flies in validation and in
+            the saved file (``"clearance"``: back to the planned track and level once
+            the conflict has passed, :mod:`hasim.pilots.clearance`). The trainee's
             exploration episodes do not use it: the network learns from its own
             decisions.
+        stable_window: rounds of the convergence rule (:func:`stable_round`).
+        stop_when_stable: end the training at the first stable round (default: run
+            the fixed budget and report the stable round in the history).
         validation_n: single encounters of the fixed validation set.
         validation_seed: its seed (never used for training).
         eval_tail_s: validation runs last the last CPA time plus this, s.
@@ -150,7 +155,9 @@ class TrainingConfig:
     hint_n_equivalent: float = 100.0
     pin_goal: bool = True
     goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD
-    nav_rule: bool = True
+    nav_rule: NavRule = "clearance"
+    stable_window: int = 4
+    stop_when_stable: bool = False
     transform: ValueTransform = "sqrt"
     validation_n: int = 500
     validation_seed: int = 1_000_003
@@ -193,6 +200,26 @@ class Checkpoint:
     los_vs_prev: float
     los_vs_self: float
     deviation_nm: float = math.nan
+
+
+def stable_round(rates: Sequence[float], n: int, window: int = 4) -> int | None:
+    """The first round at which training has converged, or None.
+
+    Round ``r`` (>= ``window - 1``) is stable when the validation LoS rates (vs level
+    k-1, on ``n`` encounters) of rounds ``r - window + 1 .. r`` all lie inside the 95%
+    Wilson interval of their mean: what is left of their spread is sampling noise of
+    the validation set.
+    """
+    if window < 2:
+        raise ValueError("train: the convergence window needs at least 2 rounds")
+    for r in range(window - 1, len(rates)):
+        last = [float(x) for x in rates[r - window + 1 : r + 1]]
+        if not all(math.isfinite(x) for x in last):
+            continue
+        lo, hi = wilson_interval(round(sum(last) / window * n), n)
+        if all(lo <= x <= hi for x in last):
+            return r
+    return None
 
 
 def best_checkpoint(checkpoints: list[Checkpoint]) -> int:
@@ -367,6 +394,10 @@ def train_level(
         history.append(stats)
         if callback is not None:
             callback(stats)
+        rates = [c.los_vs_prev for c in checkpoints]
+        n_val, window = config.validation_n, config.stable_window
+        if config.stop_when_stable and stable_round(rates, n_val, window) is not None:
+            break
     best = best_checkpoint(checkpoints)
     result = TrainingResult(as_policy(snapshots[best]), best, history)
     result.train_time_s = time.perf_counter() - t0

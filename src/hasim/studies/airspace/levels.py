@@ -57,7 +57,7 @@ class LevelMix(BaseModel):
     Attributes:
         shares: shares of levels 0, 1 and 2 (sum 1).
         dynamic: levels 1 and 2 are dynamic level-k pilots (paper), else static.
-        variant: dynamic variant, ``"belief"`` or ``"literal"`` (DESIGN 6).
+        variant: dynamic variant, ``"belief"``, ``"capped"`` or ``"literal"`` (DESIGN 6).
         horizon_nm: distance horizon of levels 1 and 2, nm (5, 7.5 or 10).
     """
 
@@ -68,7 +68,9 @@ class LevelMix(BaseModel):
         description="Shares of levels 0, 1, 2 (paper IV-B: 0.1, 0.6, 0.3).",
     )
     dynamic: bool = Field(True, description="Levels 1 and 2 are dynamic level-k (paper).")
-    variant: Literal["belief", "literal"] = Field("belief", description="Dynamic variant.")
+    variant: Literal["belief", "capped", "literal"] = Field(
+        "belief", description="Dynamic variant."
+    )
     horizon_nm: float = Field(10.0, description="Distance horizon of levels 1, 2, nm.")
 
     @field_validator("shares")

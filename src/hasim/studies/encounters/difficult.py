@@ -52,7 +52,7 @@ import numpy as np
 from hasim.dynamics.params import DynamicsParams
 from hasim.dynamics.state import MANNED, AircraftState, FlightPlan
 from hasim.geometry.angles import wrap_pi
-from hasim.pilots.actions import STRAIGHT
+from hasim.pilots.actions import N_ACTIONS, STRAIGHT
 from hasim.pilots.observation import ObservationParams, observe
 from hasim.studies.encounters.search import (
     N_JOINT,
@@ -113,37 +113,58 @@ class DifficultResult:
     n_nodes: int
 
 
+def _detected(
+    nodes: Nodes, state: AircraftState, plan: FlightPlan, obs: ObservationParams, t: float,
+    vel: FloatArray | None = None,
+) -> BoolArray:  # fmt: skip
+    """(2, B) pilot i of each node detects the other now (its own observation, status 1).
+
+    ``vel`` (B, 2, 3) replaces the nodes' velocities (the initial state's, before any
+    step recomputed them from heading and pitch)."""
+    ww = nodes.w
+    st = state.replace(
+        t=t, pos=np.stack([nodes.x.T, nodes.y.T, nodes.z.T], axis=-1),
+        vel=vel if vel is not None else np.stack([nodes.vx.T, nodes.vy.T, nodes.vz.T], axis=-1),
+        active=state.active[ww], kind=state.kind[ww],
+        psi_cmd=nodes.pc.T.copy(), theta_cmd=nodes.tc.T.copy(),
+    )  # fmt: skip
+    sub = FlightPlan(plan.start[ww], plan.waypoints[ww], plan.n_waypoints[ww])
+    out: BoolArray = (observe(st, sub, obs, method="dense").status == 1).T
+    return out
+
+
 def _straight(
-    state: AircraftState, plan: FlightPlan, obs: ObservationParams, c: SearchContext
-) -> tuple[Int8Array, FloatArray, Nodes]:
-    """Straight flight of every world until detection, LoS, or a far-field certificate."""
+    state: AircraftState, plan: FlightPlan, obs: ObservationParams, c: SearchContext,
+    responders: BoolArray, own_detection: bool,
+) -> tuple[Int8Array, FloatArray, Nodes]:  # fmt: skip
+    """Straight flight of every world until a detection, LoS, or a far-field certificate.
+
+    The detection that ends it is a responding pilot's (``own_detection``) or either
+    pilot's (the joint label); the root nodes' ``free`` says who may manoeuvre."""
     sp, w = c.sp, state.n_worlds
     reason, t_det = np.full(w, UNDECIDED, np.int8), np.full(w, np.nan)
     per = round(sp.decision_period_s / sp.dt_s)
     cur = Nodes.from_state(state)
-    vel = state.vel
     roots: list[Nodes] = []
     live = np.ones(w, bool)
+    resp = responders[:, None]
     for k in range(round(sp.max_time_s / sp.dt_s) + 1):
         los = live & los_now(cur, c)
         reason[cur.w[los]] = LOS_FIRST
         live &= ~los
         if k % per == 0:
-            ww = cur.w
-            st = state.replace(
-                t=c.t0 + k * sp.dt_s, pos=np.stack([cur.x.T, cur.y.T, cur.z.T], axis=-1),
-                vel=vel[ww] if k == 0 else np.stack([cur.vx.T, cur.vy.T, cur.vz.T], axis=-1),
-                active=state.active[ww], kind=state.kind[ww],
-                psi_cmd=state.psi_cmd[ww], theta_cmd=state.theta_cmd[ww],
-            )  # fmt: skip
-            sub = FlightPlan(plan.start[ww], plan.waypoints[ww], plan.n_waypoints[ww])
-            det = live & (observe(st, sub, obs, method="dense").status == 1).any(axis=1)
-            roots.append(cur.take(np.nonzero(det)[0]))
-            t_det[ww[det]] = c.t0 + k * sp.dt_s
+            t = c.t0 + k * sp.dt_s
+            sees = _detected(cur, state, plan, obs, t, state.vel[cur.w] if k == 0 else None)
+            det = live & ((sees & resp).any(axis=0) if own_detection else sees.any(axis=0))
+            root = cur.take(np.nonzero(det)[0])
+            may = sees[:, det] if own_detection else np.ones((2, root.size), bool)
+            root.free = resp & may
+            roots.append(root)
+            t_det[cur.w[det]] = t
             live &= ~det
-            free = live & far_safe(cur, c)
-            reason[cur.w[free]] = NO_LOS
-            live &= ~free
+            clear = live & far_safe(cur, c)
+            reason[cur.w[clear]] = NO_LOS
+            live &= ~clear
             if not np.any(live):
                 break
             if live.mean() < 0.8:
@@ -164,6 +185,14 @@ def _resolve(nodes: Nodes, safe: BoolArray, level: int, reason: Int8Array, esc: 
     esc[ws_u, level] = STRAIGHT
 
 
+def _allowed(nodes: Nodes) -> BoolArray:
+    """(B, 25) joint actions each node may take: a pilot not ``free`` flies straight."""
+    a = np.arange(N_ACTIONS)
+    ok = [nodes.free[i][:, None] | (a == STRAIGHT)[None, :] for i in (0, 1)]
+    out: BoolArray = (ok[0][:, :, None] & ok[1][:, None, :]).reshape(nodes.size, N_JOINT)
+    return out
+
+
 def label_difficult(
     state: AircraftState,
     plan: FlightPlan,
@@ -171,6 +200,8 @@ def label_difficult(
     obs_params: ObservationParams | None = None,
     dyn: DynamicsParams | None = None,
     search: SearchParams | None = None,
+    responders: tuple[bool, bool] = (True, True),
+    own_detection: bool = False,
 ) -> DifficultResult:
     """Label every 2-aircraft world difficult or not (see the module docstring).
 
@@ -181,6 +212,12 @@ def label_difficult(
         obs_params: observation parameters (their horizon is replaced by ``horizon_nm``).
         dyn: dynamics parameters (default :class:`DynamicsParams`).
         search: limits of the search (default :class:`SearchParams`).
+        responders: which pilots (aircraft 0, 1) manoeuvre at all; a level-0 pilot
+            does not (it flies straight throughout).
+        own_detection: a responding pilot manoeuvres only from its own first
+            detection along the node's path (the per-pairing label); otherwise every
+            responder may act from the first decision at which either pilot detects
+            the other (the joint label).
 
     Returns:
         The :class:`DifficultResult`.
@@ -208,7 +245,10 @@ def label_difficult(
         deviation_table(sp, dp, th_max, 60), th_max,
     )  # fmt: skip
     w = state.n_worlds
-    reason, t_det, nodes = _straight(state, plan, obs, c)
+    resp = np.asarray(responders, dtype=bool)
+    if resp.shape != (2,):
+        raise ValueError("difficult: responders must be two booleans (aircraft 0, 1)")
+    reason, t_det, nodes = _straight(state, plan, obs, c, resp, own_detection)
     esc = np.full((w, sp.max_depth + 1, 2), -1, np.int8)
     depth = np.zeros(w, np.int64)
     n_nodes = nodes.size
@@ -229,11 +269,15 @@ def label_difficult(
         rank = np.arange(pid.size) - np.searchsorted(pw, pw)
         parts: list[Nodes] = []
         cuts = (0, *sp.stages, pid.size)
+        allowed = _allowed(opened)[pid, joint]
         for lo, hi in itertools.pairwise(cuts):
-            sel = (rank >= lo) & (rank < hi) & (reason[pw] == UNDECIDED)
+            sel = (rank >= lo) & (rank < hi) & (reason[pw] == UNDECIDED) & allowed
             if not np.any(sel):
                 continue
             ch = children(opened, pid[sel], joint[sel], c)
+            if own_detection and ch.size:
+                t_ch = c.t0 + float(ch.k[0]) * sp.dt_s  # every child is at the same instant
+                ch.free = ch.free | (resp[:, None] & _detected(ch, state, plan, obs, t_ch))
             n_nodes += ch.size
             safe, dead = evaluate_nodes(ch, c)
             _resolve(ch, safe, level, reason, esc)

@@ -36,6 +36,11 @@ def _row(s: Mapping[str, Any], h: float, p: str) -> dict[str, Any] | None:
     return row
 
 
+def _pool(s: Mapping[str, Any], h: float, name: str) -> dict[str, Any] | None:
+    row: dict[str, Any] | None = s.get("pooled", {}).get(f"{h:g}", {}).get(name)
+    return row
+
+
 def _claim(label: str, paper: float, ours: float | None, ci: Any, pairing: str) -> str:
     return (
         f"| {label} | {pct(paper)} | {pairing}: {pct(ours)} {ci_text(ci)} | "
@@ -43,137 +48,169 @@ def _claim(label: str, paper: float, ours: float | None, ci: Any, pairing: str) 
     )
 
 
+def _share(r: Mapping[str, Any]) -> tuple[float | None, list[float] | None]:
+    """Share of a row's violations in difficult encounters, with its Wilson interval."""
+    if not r.get("los_count"):
+        return None, None
+    lo, hi = wilson_interval(r["los_difficult_count"], r["los_count"])
+    return r["los_difficult_count"] / r["los_count"], [lo, hi]
+
+
 def _claims(s: Mapping[str, Any]) -> list[str]:
-    """The comparison table rows, one per (paper number, our pairing)."""
+    """The comparison table rows, one per (paper number, our pairing or pool)."""
     out = ["| paper (IV-A) | paper | ours (95% interval) | verdict |", "|---|---|---|---|"]
     for h, key in ((5.0, "lk_lkm1_5nm"), (10.0, "lk_lkm1_10nm")):
+        lab = f"level-k vs level-(k-1), {h:g} nm"
         for p in ("L1vL0", "L2vL1"):
-            r = _row(s, h, p)
-            if r:
-                lab = f"level-k vs level-(k-1), {h:g} nm"
+            if r := _row(s, h, p):
                 out.append(_claim(lab, PAPER[key], r["los_rate"], r["los_rate_ci95"], p))
-    d = s["difficult"].get("10")
-    if d:
-        out.append(_claim("difficult share, 10 nm", PAPER["difficult_10nm"], d["rate"],
-                          d["ci95"], "oracle"))  # fmt: skip
+        if q := _pool(s, h, "level_k_vs_level_k_minus_1"):
+            out.append(_claim(lab, PAPER[key], q["los_rate"], q["los_rate_ci95"], "pooled"))
+    for p in ("L1vL0", "L2vL1"):
+        r = _row(s, 10.0, p)
+        if r and r.get("responders"):
+            n = r["n"]
+            k = round(r["difficult_rate"] * n)
+            lo, hi = wilson_interval(k, n)
+            out.append(_claim("difficult share, 10 nm (the pairing's label)",
+                              PAPER["difficult_10nm"], k / n, [lo, hi], p))  # fmt: skip
     for p in ("L1vL0", "L2vL1"):
         r = _row(s, 10.0, p)
         if r and r["los_count"]:
-            lo, hi = wilson_interval(r["los_difficult_count"], r["los_count"])
+            share, ci = _share(r)
             out.append(_claim("share of the 10 nm violations in difficult encounters",
-                              PAPER["difficult_share_of_los_10nm"],
-                              r["los_in_difficult_share"], [lo, hi], p))  # fmt: skip
+                              PAPER["difficult_share_of_los_10nm"], share, ci, p))  # fmt: skip
     for p in ("L1vL1", "L2vL2"):
-        r = _row(s, 10.0, p)
-        if r:
+        if r := _row(s, 10.0, p):
             out.append(_claim("level-k vs level-k, 10 nm", PAPER["lk_lk_10nm"], r["los_rate"],
                               r["los_rate_ci95"], p))  # fmt: skip
-    for p, key, lab in (
-        ("L1vL1", "regular_static_10nm", "regular encounters, level-k vs level-k, 10 nm"),
-        ("L2vL2", "regular_static_10nm", "regular encounters, level-k vs level-k, 10 nm"),
-        ("D1vL1", "regular_dynamic_10nm", "regular encounters, dynamic level-k, 10 nm"),
-        ("D2vL2", "regular_dynamic_10nm", "regular encounters, dynamic level-k, 10 nm"),
+    if q := _pool(s, 10.0, "level_k_vs_level_k"):
+        out.append(_claim("level-k vs level-k, 10 nm", PAPER["lk_lk_10nm"], q["los_rate"],
+                          q["los_rate_ci95"], "pooled"))  # fmt: skip
+    for name, key, lab in (
+        ("level_k_vs_level_k", "regular_static_10nm", "regular encounters, level-k vs level-k"),
+        ("dynamic_vs_level_k", "regular_dynamic_10nm", "regular encounters, dynamic level-k"),
     ):
-        r = _row(s, 10.0, p)
-        if r:
-            out.append(_claim(lab, PAPER[key], r["los_rate_regular"],
-                              r["los_rate_regular_ci95"], p))  # fmt: skip
+        if q := _pool(s, 10.0, name):
+            out.append(_claim(f"{lab}, 10 nm", PAPER[key], q["los_rate_regular"],
+                              q["los_rate_regular_ci95"], "pooled"))  # fmt: skip
     return out
 
 
 def _table(s: Mapping[str, Any]) -> list[str]:
     out = [
-        "| horizon | pairing | LoS rate (95%) | LoS in difficult | regular LoS rate (95%) | NMAC |",
-        "|---|---|---|---|---|---|",
+        "| horizon | pairing | LoS rate (95%) | difficult: pairing / joint | LoS in difficult "
+        "| regular LoS rate (95%) | NMAC | final offset, median |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for h in s["horizons_nm"]:
         for p in s["pairings"]:
             r = _row(s, h, p)
             if r is None:
                 continue
+            off = "n/a"
+            if r.get("median_final_alt_offset_ft") is not None:
+                off = (
+                    f"{r['median_final_alt_offset_ft']:.0f} ft, "
+                    f"{r['median_final_cross_offset_nm']:.2f} nm"
+                )
             out.append(
                 f"| {h:g} nm | {p} | {pct(r['los_rate'])} {ci_text(r['los_rate_ci95'])} | "
+                f"{pct(r['difficult_rate'])} / {pct(r.get('difficult_rate_joint'))} | "
                 f"{pct(r['los_difficult_rate'])} | {pct(r['los_rate_regular'])} "
-                f"{ci_text(r['los_rate_regular_ci95'])} | {pct(r['nmac_rate'])} |"
+                f"{ci_text(r['los_rate_regular_ci95'])} | {pct(r['nmac_rate'])} | {off} |"
             )
     return out
 
 
+def _p(p: float | None, eq: str = "") -> str:
+    """A p-value as text: two significant digits, ``< 1e-4`` below that."""
+    if p is None:
+        return "n/a"
+    return "< 1e-4" if p < 1e-4 else f"{eq}{p:.2g}"
+
+
+def _effects(s: Mapping[str, Any]) -> list[str]:
+    """Dynamic against static level-k on the same encounters (paired)."""
+    eff = s.get("dynamic_effect", {})
+    rows = []
+    for h in s["horizons_nm"]:
+        for e in eff.get(f"{h:g}", {}).values():
+            for which in ("all", "regular"):
+                x = e[which]
+                lo, hi = x["difference_ci95"]
+                rows.append(
+                    f"| {h:g} nm | {' + '.join(e['dynamic'])} vs {' + '.join(e['static'])} | "
+                    f"{which} | {x['n']} | {x['static_los']} | {x['dynamic_los']} | "
+                    f"{x['saved']} | {x['lost']} | {100 * x['difference']:+.1f} "
+                    f"[{100 * lo:+.1f}, {100 * hi:+.1f}] | {_p(x['p_value'])} |"
+                )
+    if not rows:
+        return []
+    return [
+        "### Dynamic level-k against static, on the same encounters",
+        "",
+        "Saved: LoS with the static pilot, none with the dynamic one; lost: the other way "
+        "round. Difference: dynamic minus static LoS rate, points, with its exact 95% "
+        "interval (Clopper-Pearson on the discordant encounters) and McNemar's exact p.",
+        "",
+        "| horizon | comparison | encounters | n | static LoS | dynamic LoS | saved | lost "
+        "| difference (95%) | p |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
 def _why(s: Mapping[str, Any]) -> list[str]:
     """Explanations; every number in them is read from the summary."""
-    ep = s["encounter_params_si"]
     out: list[str] = []
-    d10, d5 = s["difficult"].get("10"), s["difficult"].get("5")
-    if d10 and d10["rate"] is not None and d10["rate"] < PAPER["difficult_10nm"]:
+    r10 = _row(s, 10.0, "L1vL0")
+    by = s.get("difficult_by_responders", {}).get("10", {})
+    if r10 and "own" in by:
+        reasons = by["own"]["reasons"]
         out.append(
-            f"- **Difficult share at 10 nm** ({pct(d10['rate'])} against the paper's "
-            f"{pct(PAPER['difficult_10nm'])}). Our generator (DESIGN 8.1) starts every "
-            f"encounter at least {m_to_nm(ep['min_range_m']):g} nm apart and at least "
-            f"{ep['t_cpa_min_s']:g} s before the CPA, so at a 10 nm horizon the pilots see the "
-            "conflict a full 20 s window ahead, and two cooperating pilots can always resolve "
-            "it (docs/difficult.md). The paper does not give its encounter distribution; a "
-            "share like its own needs encounters that start inside the horizon or window."
+            f"- **Difficult share.** Each pairing is labelled with the pilots who respond "
+            "(a level-0 pilot never manoeuvres), each acting only from its own first "
+            "detection (docs/difficult.md). At 10 nm L1 vs L0 has "
+            f"{pct(r10['difficult_rate'])} difficult encounters: {reasons['los_first']} lose "
+            "separation before the level-1 pilot ever sees the intruder (most are overtaken "
+            f"from behind its field of view) and {reasons['hopeless']} more cannot be "
+            "resolved by any sequence of its actions. The joint label (both pilots act from "
+            f"either's first detection) gives {pct(r10.get('difficult_rate_joint'))}: with "
+            "two responders somebody always sees the conflict in time."
         )
+    d5 = s.get("difficult_by_responders", {}).get("5", {}).get("own")
     if d5 and d5["rate"] is not None:
         out.append(
             f"- **5 nm.** {d5['reasons']['los_first']} of {s['n']} encounters lose separation "
-            "before either pilot can detect the other (the 5 nm sphere reaches an intruder "
-            "only inside 5 nm in 3-D); with the hopeless ones the difficult share at 5 nm is "
+            "before the responding pilot can detect the other (the 5 nm sphere reaches an "
+            "intruder only inside 5 nm in 3-D); the difficult share of L1 vs L0 at 5 nm is "
             f"{pct(d5['rate'])}."
         )
-    a, b = _row(s, 10.0, "L1vL1"), _row(s, 10.0, "L1vL0")
+    a, b = _row(s, 10.0, "L1vL1"), _row(s, 10.0, "L2vL2")
     if a and b and a["los_rate"] is not None and b["los_rate"] is not None:
-        rel = "above" if a["los_rate"] > b["los_rate"] else "not above"
         out.append(
-            f"- **Level-k vs level-k.** At 10 nm L1 vs L1 ({pct(a['los_rate'])}) is {rel} "
-            f"L1 vs L0 ({pct(b['los_rate'])}). The paper explains its high level-k vs "
-            "level-k rate by the wrong assumption each pilot makes about the other; how much "
-            "that costs depends on what the trained policies learnt, i.e. on training details "
-            "the paper does not give (reward weights, network, data)."
+            f"- **Level-k vs level-k.** At 10 nm L1 vs L1 loses separation in "
+            f"{pct(a['los_rate'])} of the encounters and L2 vs L2 in {pct(b['los_rate'])}. "
+            "Two level-1 pilots both avoid, and their learned vertical rule is "
+            "complementary (each sees the other on the opposite side, docs/pilots.md); two "
+            "level-2 pilots each expect the other to avoid, and keep their tracks: the "
+            "wrong assumption the paper describes."
         )
-    text = (
-        "- **Regular-encounter rates.** The paper does not say which bars its 11.1% and 2.6% "
-        "are; we read them as level-k vs level-k against dynamic level-k vs level-k over the "
-        "regular (non-difficult) encounters at 10 nm."
-    )
-    for static, dyn in (("L1vL1", "D1vL1"), ("L2vL2", "D2vL2")):
-        a, b = _row(s, 10.0, static), _row(s, 10.0, dyn)
-        if not (
-            a and b and a["los_rate_regular"] is not None and b["los_rate_regular"] is not None
-        ):
-            continue
-        ra, rb = a["los_rate_regular"], b["los_rate_regular"]
-        word = "lower than" if rb < ra else ("higher than" if rb > ra else "equal to")
-        ia, ib = a["los_rate_regular_ci95"], b["los_rate_regular_ci95"]
-        apart = ib[1] < ia[0] or ib[0] > ia[1]
-        text += (
-            f" Ours: {dyn} {pct(rb)} is {word} {static} {pct(ra)} (the 95% intervals "
-            f"{'do not overlap' if apart else 'overlap'})."
+    eff = s.get("dynamic_effect", {}).get("10", {}).get("pooled")
+    q_s, q_d = _pool(s, 10.0, "level_k_vs_level_k"), _pool(s, 10.0, "dynamic_vs_level_k")
+    if eff and q_s and q_d:
+        x = eff["regular"]
+        out.append(
+            "- **Dynamic level-k.** Over the regular encounters at 10 nm the pooled rate "
+            f"falls from {pct(q_s['los_rate_regular'])} (static) to "
+            f"{pct(q_d['los_rate_regular'])} (dynamic): on the same encounters the dynamic "
+            f"pilots save {x['saved']} and lose {x['lost']} (McNemar p {_p(x['p_value'], '= ')}). "
+            "The paper reads 11.1% and 2.6%; its 11.1% are presumably the regular encounters "
+            "of level-k vs level-k, as here."
         )
-    same = [
-        (st, dy)
-        for st, dy in (("L1vL1", "D1vL1"), ("L2vL2", "D2vL2"))
-        if (a := _row(s, 10.0, st)) and (b := _row(s, 10.0, dy)) and _same(a, b)
-    ]
-    for st, dy in same:
-        text += (
-            f" {dy} and {st} have identical outcomes at 10 nm: a dynamic pilot of base level "
-            f"{dy[1]} plays the best response min(m + 1, 2) to the intruder's most likely level "
-            "m, which is level 2 again unless the intruder acts like level 0 (docs/pilots.md)."
-            if dy[1] == "2"
-            else f" {dy} and {st} have identical outcomes at 10 nm."
-        )
-    out.append(text)
     return out
-
-
-_OUTCOME_KEYS = ("los_count", "los_regular_count", "nmac_count", "mean_min_horizontal_nm",
-                 "mean_min_vertical_ft", "mean_time_in_los_s")  # fmt: skip
-
-
-def _same(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
-    """Two summary rows with the same outcome figures (their bootstrap seeds differ)."""
-    return all(a[k] == b[k] for k in _OUTCOME_KEYS)
 
 
 def _generator_flags(s: Mapping[str, Any]) -> str:
@@ -207,7 +244,9 @@ def encounters_markdown(s: Mapping[str, Any], figure_rel: str, command: str | No
         f"`{command}`: {s['n']} random "
         f"encounters (seed {s['seed']}), shared by every pairing, {s['duration_s']:g} s each, "
         f"pilots: {s.get('pilots', 'trained policies')}. Cyan: LoS in encounters that are "
-        "difficult to resolve (hasim.studies.encounters.difficult); bars: 95% Wilson intervals.",
+        "difficult to resolve for the pairing (hasim.studies.encounters.difficult); bars: 95% "
+        "Wilson intervals. Final offset: the own aircraft's distance from its planned track "
+        "and level at the end of the run.",
         "",
         f"![LoS rate by horizon and pairing]({figure_rel})",
         "",
@@ -217,6 +256,7 @@ def encounters_markdown(s: Mapping[str, Any], figure_rel: str, command: str | No
         "",
         *_claims(s),
         "",
+        *_effects(s),
         *_why(s),
     ]
     return "\n".join(lines) + "\n"

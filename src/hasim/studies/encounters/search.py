@@ -71,7 +71,8 @@ class SearchParams:
 @dataclass(slots=True)
 class Nodes:
     """Search nodes: world, step since the start, action history (B, depth, 2), and per
-    aircraft (2, B): position, heading, pitch, commands, speed, start-of-step velocity."""
+    aircraft (2, B): position, heading, pitch, commands, speed, start-of-step velocity,
+    and whether the pilot may manoeuvre (``free``: it responds and has detected)."""
 
     w: IntArray
     k: IntArray
@@ -87,6 +88,7 @@ class Nodes:
     vx: FloatArray
     vy: FloatArray
     vz: FloatArray
+    free: BoolArray
 
     @staticmethod
     def from_state(s: AircraftState) -> Nodes:
@@ -94,8 +96,9 @@ class Nodes:
         w = s.n_worlds
         a = [s.pos[..., i].T.copy() for i in range(3)]
         a += [f.T.copy() for f in (s.psi, s.theta, s.psi_cmd, s.theta_cmd, s.speed)]
-        vel = _vel(a[7], a[3], a[4])  # as the step recomputes it from heading and pitch
-        return Nodes(np.arange(w), np.zeros(w, np.int64), np.zeros((w, 0, 2), np.int8), *a, *vel)
+        a += list(_vel(a[7], a[3], a[4]))  # as the step recomputes it from heading, pitch
+        fields = dict(zip(_ARRAYS, [*a, np.ones((2, w), bool)], strict=True))
+        return Nodes(np.arange(w), np.zeros(w, np.int64), np.zeros((w, 0, 2), np.int8), **fields)
 
     def take(self, i: IntArray) -> Nodes:
         """Nodes ``i`` (a copy; indices may repeat)."""
@@ -115,7 +118,7 @@ class Nodes:
         return int(self.w.size)
 
 
-_ARRAYS = ("x", "y", "z", "psi", "th", "pc", "tc", "v", "vx", "vy", "vz")
+_ARRAYS = ("x", "y", "z", "psi", "th", "pc", "tc", "v", "vx", "vy", "vz", "free")
 
 
 def _wrap(a: FloatArray) -> FloatArray:

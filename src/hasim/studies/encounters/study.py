@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from hasim.geometry.track import track_offsets
 from hasim.pilots.base import PilotPolicy, PilotSet
 from hasim.pilots.registry import PilotSpec
 from hasim.scenarios.encounters import EncounterParams, EncounterSet, generate_encounters
@@ -44,6 +45,7 @@ from hasim.types import BoolArray, FloatArray, IntArray
 __all__ = [
     "DEFAULT_HORIZONS_NM",
     "DEFAULT_PAIRINGS",
+    "RESPONDERS",
     "CaseOutcome",
     "EncounterStudyConfig",
     "EncounterStudyResult",
@@ -53,6 +55,7 @@ __all__ = [
     "default_pilot_factory",
     "parse_pairing",
     "pilot_source",
+    "responders_key",
     "run_case",
     "run_encounter_study",
     "sim_seed",
@@ -102,6 +105,33 @@ class Pairing:
     def specs(self, horizon_nm: float) -> tuple[PilotSpec, PilotSpec]:
         """The two pilot specs at distance horizon ``horizon_nm``."""
         return _spec(self.own, horizon_nm), _spec(self.intruder, horizon_nm)
+
+    @property
+    def responders(self) -> tuple[bool, bool]:
+        """Which pilots manoeuvre at all: every one but a level-0 pilot."""
+        return (
+            self.own[1] > 0 or self.own[0] == "D",
+            self.intruder[1] > 0 or self.intruder[0] == "D",
+        )
+
+    @property
+    def responders_key(self) -> str:
+        """``"both"``, ``"own"``, ``"intruder"`` or ``"none"`` (:data:`RESPONDERS`)."""
+        return responders_key(self.responders)
+
+
+RESPONDERS: dict[str, tuple[bool, bool]] = {
+    "both": (True, True),
+    "own": (True, False),
+    "intruder": (False, True),
+    "none": (False, False),
+}
+"""Who responds in a pairing -> (aircraft 0, aircraft 1): the per-pairing difficult label."""
+
+
+def responders_key(responders: tuple[bool, bool]) -> str:
+    """The :data:`RESPONDERS` key of ``responders``."""
+    return next(k for k, v in RESPONDERS.items() if v == tuple(responders))
 
 
 def _spec(side: tuple[str, int], horizon_nm: float) -> PilotSpec:
@@ -184,6 +214,9 @@ class CaseOutcome:
         time_in_los_s: seconds in LoS.
         min_h_m: minimum horizontal separation over the run, m.
         min_v_m: minimum vertical separation over the run, m.
+        final_alt_offset_m: the own aircraft's (slot 0) height above its planned track
+            at the end of the run, m.
+        final_cross_offset_m: its signed cross-track offset at the end, m.
         wall_s: wall time of the batch (policy loading included), s.
         sim_timings_s: the engine's time split, s.
     """
@@ -196,6 +229,8 @@ class CaseOutcome:
     time_in_los_s: FloatArray
     min_h_m: FloatArray
     min_v_m: FloatArray
+    final_alt_offset_m: FloatArray
+    final_cross_offset_m: FloatArray
     wall_s: float
     sim_timings_s: dict[str, float] = field(compare=False)
 
@@ -208,7 +243,10 @@ class EncounterStudyResult:
         config: the configuration.
         encounters: the shared encounter set.
         duration_s: simulated time of every batch, s.
-        labels: horizon (nm) -> difficult labels.
+        labels: horizon (nm) -> the joint difficult label (every responding pilot may
+            act from the first detection by either; :func:`label_difficult`).
+        pairing_labels: (horizon, responders key) -> the per-pairing label: only the
+            pilots who respond act, each from its own first detection.
         cases: (horizon, pairing) -> outcome, in configuration order.
         timings_s: wall time per stage, s (``generate``, ``difficult_<h>``,
             ``simulate_<h>_<pairing>``, ``total``).
@@ -219,6 +257,7 @@ class EncounterStudyResult:
     encounters: EncounterSet
     duration_s: float
     labels: dict[float, DifficultResult]
+    pairing_labels: dict[tuple[float, str], DifficultResult]
     cases: dict[tuple[float, str], CaseOutcome]
     timings_s: dict[str, float]
     pilots: str = "trained policies (hasim.pilots.registry)"
@@ -278,6 +317,7 @@ def run_case(
     m = res.metrics
     min_h, min_v = np.full(w, np.nan), np.full(w, np.nan)
     min_h[m.pair_w], min_v[m.pair_w] = m.pair_min_h_m, m.pair_min_v_m
+    trk = track_offsets(res.final_state.pos[:, 0], enc.plan.polyline()[:, 0])
     return CaseOutcome(
         horizon_nm=float(horizon_nm),
         pairing=pairing,
@@ -287,6 +327,8 @@ def run_case(
         time_in_los_s=m.time_in_los_s.sum(axis=1),
         min_h_m=min_h,
         min_v_m=min_v,
+        final_alt_offset_m=trk.height,
+        final_cross_offset_m=trk.cross,
         wall_s=time.perf_counter() - t0,
         sim_timings_s=dict(res.timings_s),
     )
@@ -338,10 +380,17 @@ def run_encounter_study(
     duration = study_duration_s(enc, cfg.post_cpa_s)
     search = SearchParams(t_end_s=enc.state.t + duration)
     labels: dict[float, DifficultResult] = {}
+    pairing_labels: dict[tuple[float, str], DifficultResult] = {}
+    keys = sorted({parse_pairing(p).responders_key for p in cfg.pairings})
     for k, h in enumerate(cfg.horizons_nm):
         tick("difficult", k, len(cfg.horizons_nm))
         t0 = time.perf_counter()
         labels[float(h)] = label_difficult(enc.state, enc.plan, h, search=search)
+        for key in keys:
+            pairing_labels[(float(h), key)] = label_difficult(
+                enc.state, enc.plan, h, search=search, responders=RESPONDERS[key],
+                own_detection=True,
+            )  # fmt: skip
         timings[f"difficult_{h:g}"] = time.perf_counter() - t0
     tick("difficult", len(cfg.horizons_nm), len(cfg.horizons_nm))
     todo = [(float(h), p) for h in cfg.horizons_nm for p in cfg.pairings]
@@ -364,7 +413,7 @@ def run_encounter_study(
         timings[f"simulate_{h:g}_{p}"] = out.wall_s
     timings["total"] = time.perf_counter() - t_start
     return EncounterStudyResult(
-        cfg, enc, duration, labels, ordered, timings, pilot_source(pilot_factory)
+        cfg, enc, duration, labels, pairing_labels, ordered, timings, pilot_source(pilot_factory)
     )
 
 

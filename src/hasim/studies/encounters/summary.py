@@ -28,9 +28,14 @@ import pyarrow as pa
 from hasim import __version__
 from hasim.io.atomic import atomic_write_bytes, atomic_write_text
 from hasim.runner.study import parquet_bytes
-from hasim.stats import bootstrap_mean_interval, wilson_interval
-from hasim.studies.encounters.difficult import REASON_NAMES
-from hasim.studies.encounters.study import CaseOutcome, EncounterStudyResult, sim_seed
+from hasim.stats import bootstrap_mean_interval, paired_difference, wilson_interval
+from hasim.studies.encounters.difficult import REASON_NAMES, DifficultResult
+from hasim.studies.encounters.study import (
+    CaseOutcome,
+    EncounterStudyResult,
+    parse_pairing,
+    sim_seed,
+)
 from hasim.types import BoolArray, FloatArray
 from hasim.units import m_to_ft, m_to_nm, mps_to_fpm, mps_to_kt, rad_to_deg
 
@@ -73,11 +78,19 @@ def _mean(values: FloatArray, seed: list[int]) -> dict[str, Any]:
     return {"mean": _num(out[0]), "ci95": [_num(out[1]), _num(out[2])]}
 
 
-def _case_summary(out: CaseOutcome, difficult: BoolArray, seed: int) -> dict[str, Any]:
-    """The summary row of one (horizon, pairing) batch."""
+def _case_summary(
+    out: CaseOutcome, difficult: BoolArray, joint: BoolArray, responders: str, seed: int
+) -> dict[str, Any]:
+    """The summary row of one (horizon, pairing) batch.
+
+    ``difficult`` is the pairing's label (only its responding pilots act, each from its
+    own first detection), ``joint`` the joint label (both act from either's detection).
+    """
     los, reg = out.los, ~difficult
     all_, regular, nmac = _rate(los), _rate(los[reg]), _rate(out.nmac)
     both = int(np.count_nonzero(los & difficult))
+    both_j = int(np.count_nonzero(los & joint))
+    regular_j = _rate(los[~joint])
     bs = [*sim_seed(seed, out.pairing, out.horizon_nm)]
     mh = _mean(m_to_nm(out.min_h_m), [*bs, 1])
     mv = _mean(m_to_ft(out.min_v_m), [*bs, 2])
@@ -86,8 +99,11 @@ def _case_summary(out: CaseOutcome, difficult: BoolArray, seed: int) -> dict[str
         "los_count": all_["count"],
         "los_rate": all_["rate"],
         "los_rate_ci95": all_["ci95"],
+        "responders": responders,
         "difficult_rate": _num(float(difficult.mean())),
+        "difficult_rate_joint": _num(float(joint.mean())),
         "los_difficult_count": both,
+        "los_difficult_count_joint": both_j,
         "los_difficult_rate": _num(both / los.size),
         "los_in_difficult_share": _num(both / all_["count"]) if all_["count"] else None,
         "difficult_without_los": int(np.count_nonzero(difficult & ~los)),
@@ -95,6 +111,8 @@ def _case_summary(out: CaseOutcome, difficult: BoolArray, seed: int) -> dict[str
         "los_regular_count": regular["count"],
         "los_rate_regular": regular["rate"],
         "los_rate_regular_ci95": regular["ci95"],
+        "los_rate_regular_joint": regular_j["rate"],
+        "los_rate_regular_joint_ci95": regular_j["ci95"],
         "nmac_count": nmac["count"],
         "nmac_rate": nmac["rate"],
         "nmac_rate_ci95": nmac["ci95"],
@@ -103,7 +121,112 @@ def _case_summary(out: CaseOutcome, difficult: BoolArray, seed: int) -> dict[str
         "mean_min_vertical_ft": mv["mean"],
         "mean_min_vertical_ft_ci95": mv["ci95"],
         "mean_time_in_los_s": _num(float(out.time_in_los_s.mean())),
+        "median_final_alt_offset_ft": _num(
+            m_to_ft(float(np.median(np.abs(out.final_alt_offset_m))))
+        ),
+        "median_final_cross_offset_nm": _num(
+            m_to_nm(float(np.median(np.abs(out.final_cross_offset_m))))
+        ),
     }
+
+
+def _label_summary(lab: DifficultResult) -> dict[str, Any]:
+    """Share, interval, reason counts and search size of one difficult label."""
+    d = _rate(lab.difficult)
+    counts = np.bincount(lab.reason.astype(np.int64), minlength=len(REASON_NAMES))
+    return {
+        "count": d["count"],
+        "rate": d["rate"],
+        "ci95": d["ci95"],
+        "reasons": {name: int(c) for name, c in zip(REASON_NAMES, counts, strict=True)},
+        "nodes_evaluated": int(lab.n_nodes),
+    }
+
+
+POOLS: dict[str, tuple[str, ...]] = {
+    "level_k_vs_level_k_minus_1": ("L1vL0", "L2vL1"),
+    "level_k_vs_level_k": ("L1vL1", "L2vL2"),
+    "dynamic_vs_level_k": ("D1vL1", "D2vL2"),
+}
+"""The paper's pooled rows (IV-A): each pools the encounters of its pairings."""
+EFFECTS: dict[str, tuple[tuple[str, str], ...]] = {
+    "D1vL1": (("L1vL1", "D1vL1"),),
+    "D2vL2": (("L2vL2", "D2vL2"),),
+    "pooled": (("L1vL1", "D1vL1"), ("L2vL2", "D2vL2")),
+}
+"""Dynamic against static level-k on the same encounters: (static, dynamic) pairings."""
+
+
+def _pool_masks(res: EncounterStudyResult, h: float, pairings: tuple[str, ...]) -> Any:
+    """(LoS, difficult) of the pairings' encounters, concatenated; None if one is missing."""
+    if any((h, p) not in res.cases for p in pairings):
+        return None
+    los = np.concatenate([res.cases[(h, p)].los for p in pairings])
+    keys = [parse_pairing(p).responders_key for p in pairings]
+    diff = np.concatenate([res.pairing_labels[(h, k)].difficult for k in keys])
+    return los, diff
+
+
+def pooled_rates(res: EncounterStudyResult, h: float) -> dict[str, Any]:
+    """The pooled rows at horizon ``h`` (:data:`POOLS`): LoS rate over all and over the
+    regular encounters (each pairing's own label), with Wilson 95% intervals."""
+    out: dict[str, Any] = {}
+    for name, pairings in POOLS.items():
+        masks = _pool_masks(res, h, pairings)
+        if masks is None:
+            continue
+        los, diff = masks
+        a, r = _rate(los), _rate(los[~diff])
+        out[name] = {
+            "pairings": list(pairings),
+            "n": int(los.size),
+            "los_count": a["count"],
+            "los_rate": a["rate"],
+            "los_rate_ci95": a["ci95"],
+            "n_regular": int((~diff).sum()),
+            "los_regular_count": r["count"],
+            "los_rate_regular": r["rate"],
+            "los_rate_regular_ci95": r["ci95"],
+        }
+    return out
+
+
+def _effect_doc(static: BoolArray, dynamic: BoolArray) -> dict[str, Any]:
+    e = paired_difference(static, dynamic)
+    return {
+        "n": e.n,
+        "static_los": int(np.count_nonzero(static)),
+        "dynamic_los": int(np.count_nonzero(dynamic)),
+        "lost_by_both": e.both,
+        "saved": e.a_only,
+        "lost": e.b_only,
+        "difference": _num(e.difference),
+        "difference_ci95": [_num(e.ci_low), _num(e.ci_high)],
+        "p_value": _num(e.p_value),
+    }
+
+
+def dynamic_effects(res: EncounterStudyResult, h: float) -> dict[str, Any]:
+    """Dynamic against static level-k at horizon ``h``, paired on the same encounters
+    (:data:`EFFECTS`; :func:`hasim.stats.paired_difference`): encounters saved (LoS
+    static, not dynamic), lost, both; the rate difference with its exact interval and
+    McNemar's p, over all encounters and over the regular ones (the pairings share the
+    responders, so the same regular set)."""
+    out: dict[str, Any] = {}
+    for name, pairs in EFFECTS.items():
+        if any((h, p) not in res.cases for pair in pairs for p in pair):
+            continue
+        static = np.concatenate([res.cases[(h, s)].los for s, _ in pairs])
+        dynamic = np.concatenate([res.cases[(h, d)].los for _, d in pairs])
+        keys = [parse_pairing(s).responders_key for s, _ in pairs]
+        reg = ~np.concatenate([res.pairing_labels[(h, k)].difficult for k in keys])
+        out[name] = {
+            "static": [s for s, _ in pairs],
+            "dynamic": [d for _, d in pairs],
+            "all": _effect_doc(static, dynamic),
+            "regular": _effect_doc(static[reg], dynamic[reg]),
+        }
+    return out
 
 
 def _hkey(h: float) -> str:
@@ -115,24 +238,26 @@ def study_summary(res: EncounterStudyResult) -> dict[str, Any]:
     """The JSON-ready summary (deterministic: no wall times; those go to timings.json).
 
     ``results[h][pairing]`` holds the rows of :func:`_case_summary`; ``difficult[h]``
-    the oracle's share, interval and reason counts for horizon ``h`` (nm, as ``"10"``).
+    the joint label's share, interval and reason counts for horizon ``h`` (nm, as
+    ``"10"``), ``difficult_by_responders[h][key]`` the per-pairing labels';
+    ``pooled[h]`` the paper's pooled rows (:func:`pooled_rates`) and
+    ``dynamic_effect[h]`` the paired comparison of dynamic and static level-k
+    (:func:`dynamic_effects`).
     """
     cfg, enc = res.config, res.encounters
     difficult: dict[str, Any] = {}
     results: dict[str, Any] = {}
+    by_responders: dict[str, Any] = {}
     for h, lab in res.labels.items():
-        d = _rate(lab.difficult)
-        counts = np.bincount(lab.reason.astype(np.int64), minlength=len(REASON_NAMES))
-        difficult[_hkey(h)] = {
-            "count": d["count"],
-            "rate": d["rate"],
-            "ci95": d["ci95"],
-            "reasons": {name: int(c) for name, c in zip(REASON_NAMES, counts, strict=True)},
-            "nodes_evaluated": int(lab.n_nodes),
+        difficult[_hkey(h)] = _label_summary(lab)
+        by_responders[_hkey(h)] = {
+            key: _label_summary(v) for (hh, key), v in res.pairing_labels.items() if hh == h
         }
         results[_hkey(h)] = {}
     for (h, p), out in res.cases.items():
-        results[_hkey(h)][p] = _case_summary(out, res.labels[h].difficult, cfg.seed)
+        key = parse_pairing(p).responders_key
+        own = res.pairing_labels[(h, key)].difficult
+        results[_hkey(h)][p] = _case_summary(out, own, res.labels[h].difficult, key, cfg.seed)
     ep = {
         k: _num(v) if isinstance(v, float) else v for k, v in asdict(cfg.encounter_params).items()
     }
@@ -149,7 +274,10 @@ def study_summary(res: EncounterStudyResult) -> dict[str, Any]:
         "encounter_acceptance": _num(enc.acceptance),
         "encounter_params_si": ep,
         "difficult": difficult,
+        "difficult_by_responders": by_responders,
         "results": results,
+        "pooled": {hk: pooled_rates(res, float(hk)) for hk in results},
+        "dynamic_effect": {hk: dynamic_effects(res, float(hk)) for hk in results},
         "timings_file": TIMINGS_FILE,
     }
 
@@ -176,6 +304,7 @@ def encounters_table(res: EncounterStudyResult) -> pa.Table:
     parts = []
     for (h, p), out in res.cases.items():
         lab = res.labels[h]
+        own = res.pairing_labels[(h, parse_pairing(p).responders_key)]
         cols: dict[str, Any] = {
             "encounter": np.arange(w, dtype=np.int32),
             "seed": np.full(w, res.config.seed, np.int64),
@@ -188,9 +317,13 @@ def encounters_table(res: EncounterStudyResult) -> pa.Table:
             "time_in_los_s": out.time_in_los_s,
             "min_horizontal_nm": m_to_nm(out.min_h_m),
             "min_vertical_ft": m_to_ft(out.min_v_m),
-            "difficult": lab.difficult,
-            "difficult_reason": pa.array([REASON_NAMES[r] for r in lab.reason], pa.string()),
-            "t_detect_s": lab.t_detect_s,
+            "difficult": own.difficult,
+            "difficult_reason": pa.array([REASON_NAMES[r] for r in own.reason], pa.string()),
+            "t_detect_s": own.t_detect_s,
+            "difficult_joint": lab.difficult,
+            "difficult_reason_joint": pa.array([REASON_NAMES[r] for r in lab.reason], pa.string()),
+            "final_alt_offset_ft": m_to_ft(out.final_alt_offset_m),
+            "final_cross_offset_nm": m_to_nm(out.final_cross_offset_m),
         }
         parts.append(pa.table(cols))
     return pa.concat_tables(parts)

@@ -17,10 +17,11 @@ __all__ = ["PAPER_SCRIPTED_LOS", "scripted_markdown", "write_scripted_docs"]
 PAPER_SCRIPTED_LOS: dict[tuple[str, str], bool] = {
     (s, c): (s, c) == ("s1", "L1vL1")
     for s in ("s1", "s2")
-    for c in ("L1vL0", "L2vL1", "L1vL1", "D1vL1")
+    for c in ("L1vL0", "L2vL1", "L1vL1", "D1vL1", "D1litvL1")
 }
 """Paper IV-A: "no separation violation occurs except the level-1 vs level-1 case, for the
-1st scenario" (and "similar observations" for the 2nd)."""
+1st scenario" (and "similar observations" for the 2nd). Its dynamic pilot (Fig. 9) is
+compared with both of ours: the default belief variant and the literal one."""
 
 
 def scripted_markdown(

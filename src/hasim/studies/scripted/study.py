@@ -128,12 +128,14 @@ SCENARIOS: tuple[ScriptedScenario, ...] = (
 
 @dataclass(frozen=True)
 class ScriptedCase:
-    """Pilots of A and B (``name``, ``base_level`` for a dynamic pilot)."""
+    """Pilots of A and B (``name``, ``base_level`` for a dynamic pilot; A's dynamic
+    variant, :mod:`hasim.pilots.dynamic`)."""
 
     key: str
     label: str
     a: tuple[str, int]
     b: tuple[str, int]
+    variant: str = "belief"
 
 
 CASES: tuple[ScriptedCase, ...] = (
@@ -141,11 +143,18 @@ CASES: tuple[ScriptedCase, ...] = (
     ScriptedCase("L2vL1", "level-2 vs level-1", ("level2", 2), ("level1", 1)),
     ScriptedCase("L1vL1", "level-1 vs level-1", ("level1", 1), ("level1", 1)),
     ScriptedCase("D1vL1", "dynamic level-1 vs level-1", ("dynamic", 1), ("level1", 1)),
-)
-"""The four cases of paper IV-A."""
+    ScriptedCase(
+        "D1litvL1", "dynamic (literal) level-1 vs level-1", ("dynamic", 1), ("level1", 1),
+        "literal",
+    ),
+)  # fmt: skip
+"""The four cases of paper IV-A, and the dynamic pilot of the paper's Fig. 9 read
+literally (one level up on a detected conflict) beside the default belief variant."""
 
 
-def _aircraft(sc: ScriptedScenario, k: int, pilot: tuple[str, int]) -> dict[str, Any]:
+def _aircraft(
+    sc: ScriptedScenario, k: int, pilot: tuple[str, int], variant: str = "belief"
+) -> dict[str, Any]:
     """Scenario-file entry of A (k = 0) or B (k = 1)."""
     sign = -1.0 if k == 0 else 1.0  # A starts west, flies east
     x0 = sign * sc.horizontal_nm / 2.0
@@ -168,7 +177,7 @@ def _aircraft(sc: ScriptedScenario, k: int, pilot: tuple[str, int]) -> dict[str,
     if pilot[0] != "level0":
         entry["pilot_horizon_nm"] = HORIZON_NM
     if pilot[0] == "dynamic":
-        entry |= {"pilot_base_level": pilot[1], "pilot_dynamic_variant": "belief"}
+        entry |= {"pilot_base_level": pilot[1], "pilot_dynamic_variant": variant}
     return entry
 
 
@@ -179,7 +188,7 @@ def scripted_config(sc: ScriptedScenario, case: ScriptedCase) -> ScenarioConfig:
         "description": f"paper IV-A scenario {sc.key[1:]} ({sc.title}): {case.label}",
         "sim": {"duration_s": sc.duration_s, "seed": 0, "record_every_s": 1.0},
         "saa": {"equipped": "none"},
-        "aircraft": [_aircraft(sc, 0, case.a), _aircraft(sc, 1, case.b)],
+        "aircraft": [_aircraft(sc, 0, case.a, case.variant), _aircraft(sc, 1, case.b)],
     }
     return parse_scenario(data, f"scripted {sc.key} {case.key}")
 

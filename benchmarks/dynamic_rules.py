@@ -1,0 +1,79 @@
+"""How the dynamic level-k rule was chosen: variants and ablations on the same encounters.
+
+For each rule (the three variants of :mod:`hasim.pilots.dynamic`, and the belief
+variant with one of its choices changed: prior, reply, hold) the dynamic pairings fly
+the same random encounters at one horizon; the table gives every pairing's LoS rate
+and the pooled D1vL1 + D2vL2 rate. The static rows (L1vL1, L2vL2) are printed once.
+Run on a development seed (default 11), never on the seed the results are reported on.
+
+::
+
+    python benchmarks/dynamic_rules.py [--n 2000] [--seed 11] [--horizon-nm 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from hasim.pilots.dynamic import CAUTIOUS_PRIOR, UNIFORM_PRIOR, DynamicLevelK
+from hasim.pilots.registry import PilotSpec, level_policy_for
+from hasim.studies.encounters.study import EncounterStudyConfig, run_encounter_study
+from hasim.studies.encounters.summary import study_summary
+
+RULES: dict[str, dict[str, Any]] = {
+    "belief (default)": {},
+    "belief, uniform prior": {"prior": UNIFORM_PRIOR},
+    "belief, prior on the own level": {"prior": "own"},
+    "belief, no hold": {"hold": False},
+    "belief, capped reply": {"reply": "capped"},
+    "capped (hasim 0.1)": {"variant": "capped"},
+    "literal (paper Fig. 9)": {"variant": "literal"},
+}
+"""Rule name -> DynamicLevelK arguments (``prior="own"``: 0.5 on the pilot's base level)."""
+DYNAMIC = ("D1vL1", "D2vL2", "D1vD1", "D2vD2", "D2vL1", "D1vL2")
+STATIC = ("L1vL1", "L2vL2", "L2vL1", "L1vL2")
+
+
+def factory_for(rule: dict[str, Any]) -> Any:
+    """A pilot factory flying the registry's policies, dynamic pilots with ``rule``."""
+
+    def make(spec: PilotSpec) -> Any:
+        if spec.name != "dynamic":
+            return spec.build()
+        kw = dict(rule)
+        if kw.get("prior") == "own":
+            prior = [0.25, 0.25, 0.25]
+            prior[spec.base_level] = 0.5
+            kw["prior"] = prior
+        levels = [level_policy_for(k, spec.horizon_nm) for k in (0, 1, 2)]
+        return DynamicLevelK(spec.base_level, levels, **kw)
+
+    return make
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, default=2000)
+    ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--horizon-nm", type=float, default=10.0)
+    args = ap.parse_args(argv)
+    h = float(args.horizon_nm)
+    print(f"# {args.n} encounters, seed {args.seed}, {h:g} nm (cautious prior {CAUTIOUS_PRIOR})")
+    cfg = EncounterStudyConfig(n=args.n, horizons_nm=(h,), pairings=STATIC, seed=args.seed)
+    static = study_summary(run_encounter_study(cfg))["results"][f"{h:g}"]
+    print("static: " + ", ".join(f"{p} {100 * static[p]['los_rate']:.2f}%" for p in STATIC))
+    print("| rule | " + " | ".join(DYNAMIC) + " | pooled D1vL1 + D2vL2 |")
+    print("|---|" + "---|" * (len(DYNAMIC) + 1))
+    for name, rule in RULES.items():
+        cfg = EncounterStudyConfig(n=args.n, horizons_nm=(h,), pairings=DYNAMIC, seed=args.seed)
+        res = study_summary(run_encounter_study(cfg, factory_for(rule)))["results"][f"{h:g}"]
+        pooled = (res["D1vL1"]["los_count"] + res["D2vL2"]["los_count"]) / (2 * args.n)
+        cells = " | ".join(f"{100 * res[p]['los_rate']:.2f}%" for p in DYNAMIC)
+        print(f"| {name} | {cells} | {100 * pooled:.2f}% |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
