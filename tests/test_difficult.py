@@ -207,11 +207,22 @@ def _take(s: AircraftState, i: np.ndarray) -> AircraftState:
 
 
 def brute_force(
-    state: AircraftState, plan: FlightPlan, horizon_nm: float, depth: int, t_end: float
+    state: AircraftState,
+    plan: FlightPlan,
+    horizon_nm: float,
+    depth: int,
+    t_end: float,
+    responders: tuple[bool, bool] = (True, True),
+    own_detection: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t_detect, LoS first, an escape exists) by enumerating all 25^depth joint prefixes
-    (then straight) with ``step_dynamics`` and ``observe``; LoS counted up to ``t_end``."""
+    (then straight) with ``step_dynamics`` and ``observe``; LoS counted up to ``t_end``.
+
+    A pilot that does not respond, or (``own_detection``) has not yet detected the other
+    on the prefix's own path, flies straight whatever the prefix says: many prefixes
+    collapse onto one, and an escape exists iff some prefix escapes."""
     obs = ObservationParams(horizon_m=nm_to_m(horizon_nm))
+    resp = np.array(responders)
     w = state.n_worlds
     t_det, first = np.full(w, np.nan), np.zeros(w, bool)
     at = [None] * w
@@ -220,7 +231,8 @@ def brute_force(
         first |= todo & _los_now(s)
         todo &= ~first
         if k % 5 == 0:
-            det = todo & (observe(s, plan, obs).status == 1).any(axis=1)
+            sees = observe(s, plan, obs).status == 1
+            det = todo & ((sees & resp).any(axis=1) if own_detection else sees.any(axis=1))
             for i in np.nonzero(det)[0]:
                 t_det[i], at[i] = s.t, _take(s, np.array([i]))
             todo &= ~det
@@ -241,10 +253,18 @@ def brute_force(
     horizon = (t_end - t_det[worlds])[reps]
     joint = np.tile(seqs, (len(worlds), 1))
     alive = np.ones(reps.size, bool)
+    big_plan = FlightPlan(*(np.concatenate([getattr(plan, f)[[i]] for i in worlds])[reps]
+                            for f in ("start", "waypoints", "n_waypoints")))  # fmt: skip
+    free = np.broadcast_to(resp, (reps.size, 2)).copy()
+    if own_detection:
+        free &= False
     for step in range(round(horizon.max())):
         if step % 5 == 0 and step // 5 < depth:
+            if own_detection:
+                free |= resp & (observe(big, big_plan, obs).status == 1)
             j = joint[:, step // 5]
             a = np.stack([j // N_ACTIONS, j % N_ACTIONS], axis=1).astype(np.int8)
+            a = np.where(free, a, STRAIGHT).astype(np.int8)
             pc, tc = apply_actions(
                 big.psi_cmd, big.theta_cmd, a, np.ones_like(a, bool), DYN.max_pitch_rad
             )
@@ -287,6 +307,29 @@ def test_agrees_with_brute_force(hard_mix: tuple[EncounterSet, np.ndarray]) -> N
     # the unlimited oracle agrees where it decided within two decisions
     full = label_difficult(s, p, 7.5, search=SearchParams(t_end_s=t_end))
     assert np.all(full.difficult[r.difficult]) and not np.any(full.difficult[escape])
+
+
+@pytest.mark.parametrize(("responders", "horizon_nm"), [((True, False), 10.0), ((True, True), 7.5)])
+def test_per_pairing_label_agrees_with_brute_force(
+    responders: tuple[bool, bool], horizon_nm: float
+) -> None:
+    """The per-pairing label (responders only, each from its own detection) against the
+    enumeration of every prefix with the same gating, at two decisions."""
+    e = generate_encounters(1200, np.random.default_rng(5))
+    kw = {"responders": responders, "own_detection": True}
+    r = label_difficult(e.state, e.plan, horizon_nm, **kw)
+    hop = np.nonzero(r.reason == HOPELESS)[0][:8]
+    first = np.nonzero(r.reason == LOS_FIRST)[0][:4]
+    deep = np.nonzero((r.reason == ESCAPE) & (r.depth >= 1))[0][:8]
+    idx = np.concatenate([hop, first, deep, np.arange(6)])
+    assert hop.size + first.size >= 4 or responders == (True, True)
+    s, p = _subset(e, idx)
+    t_end = 300.0
+    got = label_difficult(s, p, horizon_nm, search=SearchParams(max_depth=2, t_end_s=t_end), **kw)
+    t_det, los_first, escape = brute_force(s, p, horizon_nm, 2, t_end, responders, True)
+    np.testing.assert_array_equal(got.t_detect_s, t_det)
+    np.testing.assert_array_equal(got.reason == LOS_FIRST, los_first)
+    np.testing.assert_array_equal(np.isin(got.reason, [ESCAPE, NO_LOS]), escape)
 
 
 def test_hopeless_survives_three_decisions_of_brute_force(

@@ -25,7 +25,7 @@ from hasim.pilots.levelk import (
     value_untransform,
 )
 from hasim.pilots.mlp import MLP, QFunction, Scaling
-from hasim.pilots.policy_store import load_policy_file
+from hasim.pilots.policy_store import load_policy_file, policies_dir, policy_filename
 from hasim.pilots.training.env import (
     Encounters,
     ExploringRecorder,
@@ -346,3 +346,27 @@ def test_cli_trains_one_policy_and_evaluates_needs_files(tmp_path: Path) -> None
     assert meta["code_version"]["hasim"]
     res = CliRunner().invoke(_cli(), ["train", "--evaluate", "--out", str(tmp_path)])
     assert isinstance(res.exception, UserError)  # no policy files there
+
+
+def test_cli_curves_of_the_shipped_policies(tmp_path: Path) -> None:
+    from matplotlib.image import imread
+
+    from hasim.pilots.training.jobs import validation_history
+
+    png = tmp_path / "curves.png"
+    res = CliRunner().invoke(_cli(), ["train", "--curves", str(png)])
+    assert res.exit_code == 0, res.output
+    img = imread(png)
+    assert img.shape[:2] == (400, 1000) and np.ptp(img[..., :3]) > 0.5
+    hist = validation_history()
+    assert set(hist) == {(k, h) for k in (1, 2) for h in (5.0, 7.5, 10.0)}
+    for (level, h), c in hist.items():
+        path = Path(str(policies_dir())) / policy_filename(level, h)
+        meta = load_policy_file(path, level, h).meta
+        assert c["rate"] == [r["los_vs_prev"] for r in meta["history"]]
+        assert c["best"] == meta["best_round"]
+        assert all(lo <= r <= hi for lo, r, hi in zip(c["low"], c["rate"], c["high"], strict=True))
+    bad = CliRunner().invoke(_cli(), ["train", "--curves", str(tmp_path / "x.txt")])
+    assert isinstance(bad.exception, UserError)
+    none = CliRunner().invoke(_cli(), ["train", "--curves", str(png), "--out", str(tmp_path)])
+    assert isinstance(none.exception, UserError)  # no sidecars there

@@ -131,6 +131,39 @@ def _evaluate(out: Path | None, n: int, json_path: Path | None, console: Console
         atomic_write_text(json_path, json.dumps(doc, indent=2) + "\n")
 
 
+def _curves(out: Path | None, png: Path, console: Console) -> None:
+    """The validation curves of the policies in ``out`` (default: shipped) as one PNG."""
+    from hasim.pilots.training.jobs import validation_history
+    from hasim.viz.encounter_plots import save_png
+    from hasim.viz.training_plots import Curve, training_figure
+
+    if out is not None and not out.is_dir():
+        raise UserError(f"--out {out}: no such directory")
+    if png.suffix.lower() != ".png" or png.is_dir():
+        raise UserError(f"--curves {png}: expected a .png file name")
+    hist = validation_history(out)
+    if not hist:
+        raise UserError(f"--out {out}: no policy sidecars there")
+    panels: dict[str, list[Curve]] = {}
+    for (level, h), c in sorted(hist.items()):
+        name = f"level {level} vs level {level - 1}"
+        panels.setdefault(name, []).append(
+            Curve(f"{h:g} nm", c["rate"], c["low"], c["high"], c["best"], c["stable"])
+        )
+    n = next(iter(hist.values()))["n"]
+    fig = training_figure(panels, f"validation LoS rate per round ({n} encounters, 95% Wilson)")
+    try:
+        save_png(fig, png)
+    except OSError as exc:
+        raise UserError(f"--curves {png}: cannot write ({exc.strerror or exc})") from None
+    for (level, h), c in sorted(hist.items()):
+        console.print(
+            f"L{level} {h:g} nm: kept round {c['best']} "
+            f"({100 * c['rate'][c['best']]:.1f}%), stable from round {c['stable']}"
+        )
+    console.print(f"-> {png}")
+
+
 def train_command(
     level: Annotated[int | None, typer.Option("--level", help="Level to train (1 or 2).")] = None,
     horizon_nm: Annotated[
@@ -155,6 +188,10 @@ def train_command(
     json_path: Annotated[
         Path | None, typer.Option("--json", help="--evaluate: also write the table here.")
     ] = None,
+    curves: Annotated[
+        Path | None,
+        typer.Option("--curves", help="Plot the validation curves of the policies to this PNG."),
+    ] = None,
 ) -> None:
     """Train level-k policies by NFQ (writes .npz + .json sidecars), or --evaluate them."""
     from hasim.pilots.policy_store import SHIPPED_HORIZONS_NM, SHIPPED_LEVELS
@@ -165,6 +202,9 @@ def train_command(
     console = Console(stderr=True)
     if evaluate:
         _evaluate(out, eval_n, json_path, Console())
+        return
+    if curves is not None:
+        _curves(out, curves, Console())
         return
     overrides: dict[str, Any] = {}
     if episodes is not None:

@@ -122,6 +122,8 @@ def fitted_q_iteration(
     hint_weight: float = 0.0,
     pattern_weight: str = "count",
     transform: ValueTransform = "none",
+    max_patterns: int | None = None,
+    rng: np.random.Generator | None = None,
 ) -> IterStats:
     """One NFQ iteration on distinct patterns (in place; exact, see the module doc).
 
@@ -129,6 +131,10 @@ def fitted_q_iteration(
     ``[min(r) / (1 - gamma), 0]``, averaged per distinct input; the target scale is
     set to the largest |target| (output layer rescaled, Q unchanged); iRprop+ on the
     count-weighted patterns plus the optional hint-to-goal patterns (target 0).
+
+    ``max_patterns``: fit Rprop on a uniform random subset of at most this many
+    distinct patterns (drawn from ``rng``), for encodings whose inputs do not repeat
+    (continuous); the targets are still computed for every pattern. None: all.
     """
     q_next = value_untransform(q.value(idx.next_x).max(axis=-1), transform)[idx.next_inv]
     t = idx.reward + gamma * np.where(idx.terminal, 0.0, q_next)
@@ -142,6 +148,11 @@ def fitted_q_iteration(
         w = np.sqrt(idx.count)
     else:
         w = 1.0 + np.log(idx.count)
+    if max_patterns is not None and x.shape[0] > max_patterns:
+        if rng is None:
+            raise ValueError("nfq: subsampling patterns needs an rng")
+        sel = np.sort(rng.choice(x.shape[0], size=max_patterns, replace=False))
+        x, y, w = x[sel], y[sel], np.asarray(w)[sel]
     if hint_x is not None and hint_weight > 0.0:
         x = np.concatenate([x, hint_x])
         y = np.concatenate([y, np.zeros(hint_x.shape[0])])

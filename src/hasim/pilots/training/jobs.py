@@ -24,8 +24,10 @@ from hasim.pilots.encoding import OBSERVATION_SPEC_VERSION
 from hasim.pilots.levelk import Level0Policy, LevelKPolicy, obs_params_for
 from hasim.pilots.policy_store import (
     SHIPPED_HORIZONS_NM,
+    SHIPPED_LEVELS,
     load_policy,
     load_policy_file,
+    policies_dir,
     policy_filename,
     save_policy,
 )
@@ -45,6 +47,7 @@ __all__ = [
     "shipped_config",
     "train_all",
     "train_and_save",
+    "validation_history",
 ]
 
 Progress = Callable[[str, RoundStats], None]
@@ -243,3 +246,38 @@ def train_all(
         thread.join(timeout=5)
         manager.shutdown()
     return paths
+
+
+def validation_history(out_dir: str | Path | None = None) -> dict[tuple[int, float], Any]:
+    """Per (level, horizon): the validation curve of the policies in ``out_dir``
+    (default: the shipped ones) from their sidecars.
+
+    Returns:
+        (level, horizon_nm) -> ``{"rate", "low", "high"}`` (per round, fractions, with
+        95% Wilson bounds), ``"best"`` (the kept round), ``"stable"`` (the first
+        stable round of :func:`~hasim.pilots.training.trainer.stable_round`, or None)
+        and ``"n"`` (validation encounters).
+    """
+    import json
+
+    out: dict[tuple[int, float], Any] = {}
+    for level in SHIPPED_LEVELS:
+        for h in SHIPPED_HORIZONS_NM:
+            name = policy_filename(level, h)[:-4] + ".json"
+            src = policies_dir().joinpath(name) if out_dir is None else Path(out_dir) / name
+            if not src.is_file():
+                continue
+            meta = json.loads(src.read_text(encoding="utf-8"))["meta"]
+            n = int(meta["validation"]["encounters"])
+            rates = [float(r["los_vs_prev"]) for r in meta["history"]]
+            bounds = [wilson_interval(round(r * n), n) for r in rates]
+            window = int(meta.get("convergence", {}).get("window", 4))
+            out[(level, h)] = {
+                "rate": rates,
+                "low": [b[0] for b in bounds],
+                "high": [b[1] for b in bounds],
+                "best": int(meta["best_round"]),
+                "stable": stable_round(rates, n, window),
+                "n": n,
+            }
+    return out

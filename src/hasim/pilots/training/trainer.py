@@ -120,6 +120,9 @@ class TrainingConfig:
             the conflict has passed, :mod:`hasim.pilots.clearance`). The trainee's
             exploration episodes do not use it: the network learns from its own
             decisions.
+        max_patterns: Rprop fits a seeded random subset of at most this many distinct
+            patterns per iteration (None: all; for the continuous encoding, whose
+            inputs do not repeat).
         stable_window: rounds of the convergence rule (:func:`stable_round`).
         stop_when_stable: end the training at the first stable round (default: run
             the fixed budget and report the stable round in the history).
@@ -156,6 +159,7 @@ class TrainingConfig:
     pin_goal: bool = True
     goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD
     nav_rule: NavRule = "clearance"
+    max_patterns: int | None = None
     stable_window: int = 4
     stop_when_stable: bool = False
     transform: ValueTransform = "sqrt"
@@ -383,6 +387,8 @@ def train_level(
                 config.hint_n_equivalent,
                 config.pattern_weight,
                 config.transform,
+                config.max_patterns,
+                rng if config.max_patterns is not None else None,
             )
         assert it is not None
         ck = evaluator(as_policy(q), rnd)
