@@ -42,13 +42,14 @@ def factory_for(rule: dict[str, Any]) -> Any:
     def make(spec: PilotSpec) -> Any:
         if spec.name != "dynamic":
             return spec.build()
+        base, h = int(spec.base_level or 1), float(spec.horizon_nm or 10.0)
         kw = dict(rule)
         if kw.get("prior") == "own":
             prior = [0.25, 0.25, 0.25]
-            prior[spec.base_level] = 0.5
+            prior[base] = 0.5
             kw["prior"] = prior
-        levels = [level_policy_for(k, spec.horizon_nm) for k in (0, 1, 2)]
-        return DynamicLevelK(spec.base_level, levels, **kw)
+        levels = [level_policy_for(k, h) for k in (0, 1, 2)]
+        return DynamicLevelK(base, levels, **kw)
 
     return make
 

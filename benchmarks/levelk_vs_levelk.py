@@ -74,9 +74,9 @@ def main(argv: list[str] | None = None) -> int:
         pilots = PilotSet((pol,), np.zeros((args.n, 2), np.int64))
         res = simulate(enc.state, enc.plan, params, pilots, np.random.default_rng(0))
         los = res.metrics.los_events.sum(axis=1) > 0
-        both = (pol.first >= 0).all(axis=1)
-        names = np.array([kind(int(a), int(b)) if ok else "" for (a, b), ok in zip(
-            pol.first, both, strict=True)])  # fmt: skip
+        both = np.asarray((pol.first >= 0).all(axis=1), dtype=bool)
+        pairs = zip(pol.first.tolist(), both.tolist(), strict=True)
+        names = np.array([kind(a, b) if ok else "" for (a, b), ok in pairs])
         groups = Counter(names[both].tolist())
         print(f"## L{level} vs L{level}: LoS {100 * los.mean():.1f}%, both detect in "
               f"{int(both.sum())} of {args.n}")  # fmt: skip

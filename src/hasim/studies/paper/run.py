@@ -69,7 +69,9 @@ class PaperPlan:
         quick: the reduced version (for CI).
         encounters_n: encounters per horizon and pairing (paper: 5000).
         horizons_nm: distance horizons of the encounter study, nm.
-        encounters_seed: seed of the encounter study.
+        encounters_seed: seed of the encounter study: 1216, a seed no development run
+            used (the pilots' design was tuned on seeds 0, 11, 12 and the training's
+            evaluation seed 2000003), so the report's figures are held-out ones.
         responsibility_seeds: seeds per (mode, resolver) of the responsibility study.
         resolvers: UAS resolvers of the responsibility study (SAA1, SAA2, MVP).
         airspace_seed: seed of the Fig. 1 airspace run.
@@ -83,7 +85,7 @@ class PaperPlan:
     quick: bool = False
     encounters_n: int = 5000
     horizons_nm: tuple[float, ...] = (5.0, 7.5, 10.0)
-    encounters_seed: int = 0
+    encounters_seed: int = 1216
     responsibility_seeds: tuple[int, ...] = tuple(range(30))
     resolvers: tuple[str, ...] = _FULL_RESOLVERS
     airspace_seed: int = 0
