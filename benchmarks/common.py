@@ -13,6 +13,7 @@ BlueSky (always in its own venv, through a subprocess).
 
 from __future__ import annotations
 
+import argparse
 import csv
 import math
 import os
@@ -32,9 +33,11 @@ from hasim.types import FloatArray
 __all__ = [
     "BOX_LAT0_DEG",
     "BOX_LON0_DEG",
+    "DEV_SEED",
     "BlueSkyRun",
     "Traffic",
     "default_bench_sim_path",
+    "encounter_args",
     "generate_traffic",
     "median",
     "read_traffic_csv",
@@ -226,3 +229,17 @@ def median(values: Sequence[float]) -> float:
     """Median of the finite values (NaN when there is none)."""
     finite = [v for v in values if math.isfinite(v)]
     return statistics.median(finite) if finite else math.nan
+
+
+DEV_SEED: int = 11
+"""The development seed of the pilot benchmarks (never the one results are reported on)."""
+
+
+def encounter_args(doc: str, argv: list[str] | None) -> argparse.Namespace:
+    """``--n`` (2000), ``--seed`` (:data:`DEV_SEED`), ``--horizon-nm`` (10) of the
+    single-encounter benchmarks; the first line of ``doc`` is the description."""
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap.add_argument("--n", type=int, default=2000, help="random encounters")
+    ap.add_argument("--seed", type=int, default=DEV_SEED, help="encounter seed")
+    ap.add_argument("--horizon-nm", type=float, default=10.0, help="distance horizon, nm")
+    return ap.parse_args(argv)

@@ -13,10 +13,10 @@ Run on a development seed (default 11), never on the seed the results are report
 
 from __future__ import annotations
 
-import argparse
 import sys
 from typing import Any
 
+from common import encounter_args
 from hasim.pilots.dynamic import CAUTIOUS_PRIOR, UNIFORM_PRIOR, DynamicLevelK
 from hasim.pilots.registry import PilotSpec, level_policy_for
 from hasim.studies.encounters.study import EncounterStudyConfig, run_encounter_study
@@ -55,11 +55,7 @@ def factory_for(rule: dict[str, Any]) -> Any:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--n", type=int, default=2000)
-    ap.add_argument("--seed", type=int, default=11)
-    ap.add_argument("--horizon-nm", type=float, default=10.0)
-    args = ap.parse_args(argv)
+    args = encounter_args(__doc__, argv)
     h = float(args.horizon_nm)
     print(f"# {args.n} encounters, seed {args.seed}, {h:g} nm (cautious prior {CAUTIOUS_PRIOR})")
     cfg = EncounterStudyConfig(n=args.n, horizons_nm=(h,), pairings=STATIC, seed=args.seed)

@@ -25,13 +25,13 @@ last detection only helps where detection is lost while the intruder is a threat
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections import Counter
 from typing import Any
 
 import numpy as np
 
+from common import encounter_args
 from hasim.pilots.actions import ACTION_NAMES
 from hasim.pilots.base import DecisionContext, PilotSet
 from hasim.pilots.levelk import Level0Policy, obs_params_for
@@ -85,11 +85,7 @@ class LosTimes:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--n", type=int, default=2000)
-    ap.add_argument("--seed", type=int, default=11)
-    ap.add_argument("--horizon-nm", type=float, default=10.0)
-    args = ap.parse_args(argv)
+    args = encounter_args(__doc__, argv)
     h = args.horizon_nm
     enc = generate_encounters(args.n, np.random.default_rng(args.seed))
     duration = study_duration_s(enc, 60.0)

@@ -13,13 +13,13 @@ LoS rate within each, per pairing (docs/pilots.md, "Level-k vs level-k").
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections import Counter
 from typing import Any
 
 import numpy as np
 
+from common import encounter_args
 from hasim.pilots.actions import DOWN, LEFT, RIGHT, STRAIGHT, UP
 from hasim.pilots.base import DecisionContext, PilotSet
 from hasim.pilots.registry import level_policy_for
@@ -62,11 +62,7 @@ class FirstActions:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--n", type=int, default=2000)
-    ap.add_argument("--seed", type=int, default=11)
-    ap.add_argument("--horizon-nm", type=float, default=10.0)
-    args = ap.parse_args(argv)
+    args = encounter_args(__doc__, argv)
     enc = generate_encounters(args.n, np.random.default_rng(args.seed))
     params = SimParams(duration_s=study_duration_s(enc, 60.0), saa_equipped="none")
     for level in (1, 2):
