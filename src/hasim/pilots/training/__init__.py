@@ -1,4 +1,4 @@
-"""How the level-k pilots are learned (paper III-A/III-C; DESIGN 6): training only.
+"""How the level-k pilots are learned (paper III-A/III-B; DESIGN 6): training only.
 
 * :mod:`~hasim.pilots.training.reward`: the reward of paper eq 11;
 * :mod:`~hasim.pilots.training.nfq`, :mod:`~hasim.pilots.training.fqi`,

@@ -1,4 +1,4 @@
-"""Level-k training by NFQ (paper III-A/III-C, DESIGN 6 "Level-k training"; docs/pilots.md).
+"""Level-k training by NFQ (paper III-A/III-B, DESIGN 6 "Level-k training"; docs/pilots.md).
 
 Level k (1 or 2) is learned as the single learning agent, aircraft 0 of every
 encounter world, among frozen level-(k-1) pilots that fly the run-time greedy rule;
