@@ -61,7 +61,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Literal, Protocol, get_args, runtime_checkable
 
 import numpy as np
 
@@ -92,7 +92,7 @@ __all__ = [
 ]
 
 Variant = Literal["belief", "capped", "literal"]
-VARIANTS: tuple[str, ...] = ("belief", "capped", "literal")
+VARIANTS: tuple[str, ...] = get_args(Variant)
 """The dynamic variants (module docstring); ``"belief"`` is the default."""
 Reply = Literal["consistent", "capped"]
 MAX_LEVEL: int = 2

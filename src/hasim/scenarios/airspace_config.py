@@ -24,9 +24,9 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from hasim.scenarios.loader import ScenarioError, format_loc
+from hasim.scenarios.loader import validate_model
 
 __all__ = [
     "PAPER_N_MANNED",
@@ -255,11 +255,4 @@ def parse_airspace_params(data: Mapping[str, Any], source: str = "<airspace>") -
     Raises:
         ScenarioError: ``<source>: <field>: <problem>`` for the first problem.
     """
-    try:
-        return AirspaceParams.model_validate(dict(data))
-    except ValidationError as exc:
-        err = exc.errors(include_url=False)[0]
-        msg = str(err["msg"]).removeprefix("Value error, ")
-        if err["type"] == "extra_forbidden":
-            msg = "unknown field"
-        raise ScenarioError(source, format_loc(tuple(err["loc"])), msg) from None
+    return validate_model(AirspaceParams, data, source)

@@ -15,16 +15,25 @@ import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
 from hasim.io import UserError
-from hasim.scenarios.schema import FieldError, ScenarioConfig
+from hasim.scenarios.fields import FieldError
+from hasim.scenarios.schema import ScenarioConfig
 
-__all__ = ["ScenarioError", "apply_overrides", "format_loc", "load_scenario", "parse_scenario"]
+__all__ = [
+    "ScenarioError",
+    "apply_overrides",
+    "format_loc",
+    "load_scenario",
+    "parse_scenario",
+    "validate_model",
+]
 
 _MAX_INPUT_REPR = 60
+M = TypeVar("M", bound=BaseModel)
 
 
 class ScenarioError(UserError, ValueError):
@@ -61,9 +70,9 @@ def _join(base: str, rel: str) -> str:
     return base + rel if rel.startswith("[") else f"{base}.{rel}"
 
 
-def _model_at(loc: tuple[int | str, ...]) -> type[BaseModel] | None:
-    """The model class that owns the fields at ``loc`` (list indices skipped)."""
-    model: type[BaseModel] = ScenarioConfig
+def _model_at(root: type[BaseModel], loc: tuple[int | str, ...]) -> type[BaseModel] | None:
+    """The model class under ``root`` that owns the fields at ``loc`` (list indices skipped)."""
+    model: type[BaseModel] = root
     for part in loc:
         if isinstance(part, int):
             continue
@@ -95,8 +104,8 @@ def _short(value: Any) -> str:
     return text if len(text) <= _MAX_INPUT_REPR else text[: _MAX_INPUT_REPR - 3] + "..."
 
 
-def _first_error(exc: ValidationError) -> tuple[str, str]:
-    """(field path, problem) of the first error of a pydantic ValidationError."""
+def _first_error(exc: ValidationError, root: type[BaseModel]) -> tuple[str, str]:
+    """(field path, problem) of the first error of validating a ``root`` model."""
     err = exc.errors(include_url=False)[0]
     loc = tuple(err["loc"])
     field = format_loc(loc)
@@ -105,7 +114,7 @@ def _first_error(exc: ValidationError) -> tuple[str, str]:
     if isinstance(cause, FieldError):
         return _join(field, cause.field), str(cause)
     if kind == "extra_forbidden":
-        owner = _model_at(loc[:-1])
+        owner = _model_at(root, loc[:-1])
         problem = "unknown field"
         if owner is not None:
             close = difflib.get_close_matches(str(loc[-1]), list(owner.model_fields), n=1)
@@ -122,17 +131,29 @@ def _first_error(exc: ValidationError) -> tuple[str, str]:
     return field, msg
 
 
+def validate_model(model: type[M], data: Mapping[str, Any], source: str) -> M:
+    """``model`` validated from a dict (a TOML file's tables), or one clear error.
+
+    Every config model of hasim (scenario, airspace generator, airspace run) goes
+    through here, so a bad field reads the same everywhere.
+
+    Raises:
+        ScenarioError: ``<source>: <field>: <problem>`` for the first problem.
+    """
+    try:
+        return model.model_validate(dict(data))
+    except ValidationError as exc:
+        field, problem = _first_error(exc, model)
+        raise ScenarioError(source, field, problem) from None
+
+
 def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>") -> ScenarioConfig:
     """Validate a scenario given as a dict (as tomllib returns it).
 
     Raises:
         ScenarioError: the first problem, naming ``source`` and the field.
     """
-    try:
-        return ScenarioConfig.model_validate(dict(data))
-    except ValidationError as exc:
-        field, problem = _first_error(exc)
-        raise ScenarioError(source, field, problem) from None
+    return validate_model(ScenarioConfig, data, source)
 
 
 def load_scenario(path: str | Path) -> ScenarioConfig:

@@ -16,6 +16,12 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from hasim.scenarios.fields import (
+    FieldError,
+    PilotHorizonNm,
+    ResolverName,
+    known_pilot_names,
+)
 from hasim.units import FT, KM, NM, deg_to_rad, fpm_to_mps, kt_to_mps, rad_to_deg
 
 __all__ = [
@@ -23,16 +29,12 @@ __all__ = [
     "AircraftConfig",
     "BoxConfig",
     "DynamicsConfig",
-    "FieldError",
     "FrameConfig",
     "PointConfig",
     "SaaConfig",
     "ScenarioConfig",
     "SeparationConfig",
     "SimConfig",
-    "known_pilot_horizons_nm",
-    "known_pilot_names",
-    "known_resolver_names",
 ]
 
 UAS_DEFAULT_SPEED_KT: float = 340.0
@@ -46,43 +48,6 @@ DEFAULT_PILOT_BASE_LEVEL: int = 1
 DEFAULT_PILOT_VARIANT: str = "belief"
 """Default dynamic level-k variant (DESIGN 6)."""
 _PILOT_FIELDS = ("pilot", "pilot_base_level", "pilot_horizon_nm", "pilot_dynamic_variant")
-
-
-class FieldError(ValueError):
-    """A validation error that knows which field it is about.
-
-    Args:
-        field: dotted path relative to the model that raises it, e.g. ``aircraft[1].alt_ft``.
-        message: the problem, in physical terms.
-    """
-
-    def __init__(self, field: str, message: str) -> None:
-        super().__init__(message)
-        self.field = field
-
-
-def known_resolver_names() -> tuple[str, ...]:
-    """Resolver names accepted by ``[saa] resolver`` (:data:`hasim.saa.registry.KNOWN_RESOLVERS`).
-
-    Imported lazily: the schema module itself stays free of the engine.
-    """
-    from hasim.saa.registry import KNOWN_RESOLVERS
-
-    return tuple(KNOWN_RESOLVERS)
-
-
-def known_pilot_names() -> tuple[str, ...]:
-    """Pilot names accepted by ``pilot`` (:func:`hasim.pilots.registry.known_pilots`)."""
-    from hasim.pilots.registry import known_pilots
-
-    return tuple(known_pilots())
-
-
-def known_pilot_horizons_nm() -> tuple[float, ...]:
-    """Distance horizons with trained policies, nm (``hasim.pilots.registry.KNOWN_HORIZONS_NM``)."""
-    from hasim.pilots.registry import KNOWN_HORIZONS_NM
-
-    return tuple(KNOWN_HORIZONS_NM)
 
 
 class _Model(BaseModel):
@@ -155,7 +120,9 @@ class SeparationConfig(_Model):
 class SaaConfig(_Model):
     """``[saa]``: the UAS sense-and-avoid logic (DESIGN 5)."""
 
-    resolver: str = Field("fasano", description="Resolver name (fasano/saa1, mujumdar/saa2, mvp).")
+    resolver: ResolverName = Field(
+        "fasano", description="Resolver name (fasano/saa1, mujumdar/saa2, mvp)."
+    )
     lookahead_s: float = Field(120.0, gt=0, description="Conflict detection look-ahead, s.")
     zone_horizontal_nm: float = Field(
         6.5, gt=0, description="Protected-zone horizontal semi-axis R_h, nm."
@@ -172,14 +139,6 @@ class SaaConfig(_Model):
     clear_margin: float = Field(
         0.02, ge=0, lt=1, description="Release hysteresis, a fraction of zone_horizontal_nm."
     )
-
-    @field_validator("resolver")
-    @classmethod
-    def _known_resolver(cls, value: str) -> str:
-        known = known_resolver_names()
-        if value not in known:
-            raise ValueError(f"unknown resolver {value!r}; known: {', '.join(known)}")
-        return value
 
 
 class DynamicsConfig(_Model):
@@ -299,7 +258,7 @@ class AircraftConfig(_Model):
     pilot_base_level: int | None = Field(
         None, description="Dynamic pilot: level flown without a conflict, 1 or 2 (default 1)."
     )
-    pilot_horizon_nm: float | None = Field(
+    pilot_horizon_nm: PilotHorizonNm | None = Field(
         None,
         description="Pilot distance horizon d_h, nm: 5, 7.5 or 10 (default 10; level0 ignores it).",
     )
@@ -343,17 +302,6 @@ class AircraftConfig(_Model):
             raise ValueError(
                 f"{value} is not a base level: a dynamic pilot starts at level 1 or 2 "
                 "(levels are capped at 2)"
-            )
-        return value
-
-    @field_validator("pilot_horizon_nm")
-    @classmethod
-    def _horizon(cls, value: float | None) -> float | None:
-        known = known_pilot_horizons_nm()
-        if value is not None and value not in known:
-            raise ValueError(
-                f"unknown horizon {value} nm; trained horizons: "
-                f"{', '.join(f'{h:g}' for h in known)} nm"
             )
         return value
 

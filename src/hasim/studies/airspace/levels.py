@@ -30,6 +30,8 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from hasim.pilots.dynamic import Variant
+from hasim.scenarios.fields import PilotHorizonNm
 from hasim.scenarios.loader import parse_scenario
 from hasim.scenarios.schema import ScenarioConfig
 from hasim.types import Int8Array
@@ -68,10 +70,8 @@ class LevelMix(BaseModel):
         description="Shares of levels 0, 1, 2 (paper IV-B: 0.1, 0.6, 0.3).",
     )
     dynamic: bool = Field(True, description="Levels 1 and 2 are dynamic level-k (paper).")
-    variant: Literal["belief", "capped", "literal"] = Field(
-        "belief", description="Dynamic variant."
-    )
-    horizon_nm: float = Field(10.0, description="Distance horizon of levels 1, 2, nm.")
+    variant: Variant = Field("belief", description="Dynamic variant.")
+    horizon_nm: PilotHorizonNm = Field(10.0, description="Distance horizon of levels 1, 2, nm.")
 
     @field_validator("shares")
     @classmethod
@@ -79,16 +79,6 @@ class LevelMix(BaseModel):
         if len(value) != 3 or any(s < 0 for s in value) or abs(sum(value) - 1.0) > 1e-9:
             raise ValueError(f"need 3 shares >= 0 of levels 0, 1, 2 summing to 1, got {value}")
         return [float(s) for s in value]
-
-    @field_validator("horizon_nm")
-    @classmethod
-    def _horizon(cls, value: float) -> float:
-        from hasim.scenarios.schema import known_pilot_horizons_nm
-
-        known = known_pilot_horizons_nm()
-        if value not in known:
-            raise ValueError(f"unknown horizon {value} nm; trained: {', '.join(map(str, known))}")
-        return value
 
 
 def level_counts(n: int, shares: Sequence[float]) -> tuple[int, ...]:

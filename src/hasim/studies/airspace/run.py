@@ -30,13 +30,14 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from hasim import __version__
 from hasim.dynamics.state import AircraftState
 from hasim.scenarios.airspace_config import AirspaceParams
-from hasim.scenarios.loader import ScenarioError, format_loc, parse_scenario
-from hasim.scenarios.schema import ScenarioConfig, known_resolver_names
+from hasim.scenarios.fields import ResolverName
+from hasim.scenarios.loader import parse_scenario, validate_model
+from hasim.scenarios.schema import ScenarioConfig
 from hasim.studies.airspace.levels import LevelMix, Mode, apply_mode, assign_levels
 from hasim.types import BoolArray, FloatArray, Int8Array
 from hasim.units import ft_to_m, kt_to_mps, m_to_nm, nm_to_m
@@ -80,20 +81,12 @@ class AirspaceRunConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
     mode: Mode = Field("shared", description="Responsibility mode.")
-    resolver: str = Field("fasano", description="UAS resolver.")
+    resolver: ResolverName = Field("fasano", description="UAS resolver.")
     duration_s: float | None = Field(None, gt=0, description="Simulated time, s (absent: auto).")
     record_every_s: float | None = Field(None, gt=0, description="Trajectory period, s.")
     pilots: Literal["trained", "level0"] = Field("trained", description="Pilot models.")
     levels: LevelMix = Field(default_factory=LevelMix, description="Level mix.")
     traffic: AirspaceParams = Field(default_factory=AirspaceParams, description="Traffic.")
-
-    @field_validator("resolver")
-    @classmethod
-    def _known_resolver(cls, value: str) -> str:
-        known = known_resolver_names()
-        if value not in known:
-            raise ValueError(f"unknown resolver {value!r}; known: {', '.join(known)}")
-        return value
 
 
 def parse_airspace_run(data: Mapping[str, Any], source: str = "<airspace>") -> AirspaceRunConfig:
@@ -102,16 +95,7 @@ def parse_airspace_run(data: Mapping[str, Any], source: str = "<airspace>") -> A
     Raises:
         ScenarioError: ``<source>: <field>: <problem>`` for the first problem.
     """
-    try:
-        return AirspaceRunConfig.model_validate(dict(data))
-    except ValidationError as exc:
-        err = exc.errors(include_url=False)[0]
-        msg = str(err["msg"]).removeprefix("Value error, ")
-        if err["type"] == "extra_forbidden":
-            msg = "unknown field"
-        elif "input" in err and err["type"] != "value_error":
-            msg += f" (got {err['input']!r})"[:120]
-        raise ScenarioError(source, format_loc(tuple(err["loc"])), msg) from None
+    return validate_model(AirspaceRunConfig, data, source)
 
 
 def trained_pilots_available(horizon_nm: float = 10.0) -> bool:

@@ -21,7 +21,7 @@ from typing import Any
 from hasim.runner.runs import make_kind_run
 from hasim.runner.study import StudyPlan
 from hasim.runner.sweep import StudySummary, SweepError, SweepObserver, run_plan
-from hasim.scenarios.schema import known_resolver_names
+from hasim.scenarios.fields import known_resolver_names
 from hasim.scenarios.tomlw import dumps
 from hasim.studies.airspace.levels import MODES
 from hasim.studies.responsibility.claims import ClaimResult
