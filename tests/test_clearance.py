@@ -139,7 +139,9 @@ def test_closed_loop_returns_and_holds(
 def test_return_probe_worked_geometries() -> None:
     """Two aircraft 6 km apart (inside 5 nm), the first 2000 ft above its track, the
     second on a track 1000 ft above the first's: flying back, the first would descend
-    through the second's level, so its probe fails; 20 nm apart it passes."""
+    through the second's level, so its probe fails. 8 nm apart (inside the 10 nm
+    horizon, outside the probe's 1.2 x 5 nm cylinder) on parallel tracks it passes;
+    20 nm apart nobody is within the horizon at all."""
 
     def two(gap_m: float):
         s = make_state(
@@ -153,5 +155,7 @@ def test_return_probe_worked_geometries() -> None:
 
     near = observe(*two(6000.0))
     assert near.status.tolist() == [[0, 0]] and near.return_conflict[0, 0] == 1
+    apart = observe(*two(8 * NM))
+    assert apart.traffic.tolist() == [[1, 1]] and apart.return_conflict.tolist() == [[0, 0]]
     far = observe(*two(20 * NM))
     assert far.return_conflict.tolist() == [[0, 0]] and far.traffic.tolist() == [[0, 0]]

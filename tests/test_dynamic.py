@@ -70,7 +70,8 @@ class RulePolicy:
 
 
 class QPolicy:
-    """Stand-in level-k policy: greedy on a randomly initialised NFQ Q-network."""
+    """Stand-in level-k policy: greedy on a randomly initialised NFQ Q-network where a
+    conflict is detected, straight elsewhere (as the trained policies' rules do)."""
 
     def __init__(self, level: int, seed: int) -> None:
         self.level = level
@@ -78,7 +79,7 @@ class QPolicy:
 
     def act_from_obs(self, obs: Observation) -> Int8Array:
         q = self.q.value(encode_all_actions(obs))
-        out: Int8Array = np.argmax(q, axis=-1).astype(np.int8)
+        out: Int8Array = np.where(obs.status == 1, np.argmax(q, axis=-1), STRAIGHT).astype(np.int8)
         return out
 
 
@@ -373,12 +374,14 @@ def _rng() -> np.random.Generator:
 
 
 class Logged:
-    """Wraps a dynamic pilot; logs (t, status, level, controlled, actions) at each decision."""
+    """Wraps a dynamic pilot; logs (t, status, level, controlled, actions) at each decision,
+    and the traffic flag of each decision in ``traffic``."""
 
     def __init__(self, inner: DynamicLevelK) -> None:
         self.inner = inner
         self.name = inner.name
         self.log: list[tuple[float, Any, Any, Any, Any]] = []
+        self.traffic: list[Any] = []
 
     @property
     def current_level(self) -> Int8Array:
@@ -387,11 +390,13 @@ class Logged:
     def reset(self, state: AircraftState) -> None:
         self.inner.reset(state)
         self.log.clear()
+        self.traffic.clear()
 
     def decide(self, c: DecisionContext) -> Int8Array:
         a = self.inner.decide(c)
         o = c.observation(self.inner.obs_params)
         self.log.append((c.state.t, o.status.copy(), self.current_level.copy(), c.controlled, a))
+        self.traffic.append(o.traffic.copy())
         return a
 
 
@@ -434,13 +439,14 @@ def test_closed_loop_switches_only_on_conflict_never_above_2(
     dyn, _ = _closed_loop(60, 5, variant, base, opponent=opponent)
     switched = 0
     prev = None
-    for _, status, level, ctrl, _ in dyn.log:
+    for (_, status, level, ctrl, _), traffic in zip(dyn.log, dyn.traffic, strict=True):
         assert level.min() >= 1 and level.max() <= 2
         off = level != base
         if dyn.inner.hold:  # off base: on a conflict, or held from the last decision
             kept = off & (status == 0)
             assert not kept.any() or (prev is not None and np.all(level[kept] == prev[kept]))
             assert not np.any(off & ~ctrl)
+            np.testing.assert_array_equal(level[traffic == 0], base)  # nobody near: base
         else:
             assert not np.any(off & ~((status == 1) & ctrl))  # only on a detected conflict
             np.testing.assert_array_equal(level[status == 0], base)  # back to base without one
@@ -500,16 +506,25 @@ def test_with_current_levels_sets_only_the_dynamic_pilots_aircraft() -> None:
     assert with_current_levels(st, PilotSet((Level0(),), np.array([[0, 0]]))) is st
 
 
-def test_nfq_network_stand_in_runs_closed_loop() -> None:
-    """The act_from_obs API with a (random) Q-network: valid actions, levels in {1, 2}."""
+@pytest.mark.parametrize("variant", ["belief", "literal"])
+def test_nfq_network_stand_in_runs_closed_loop(variant: Any) -> None:
+    """The act_from_obs API with (random) Q-networks: valid actions, levels in {1, 2};
+    literal: level 2 exactly on a detected conflict; belief: the base level wherever
+    nobody is within the horizon (the hold ends there)."""
     pol: list[LevelActor] = [RulePolicy(0, STRAIGHT), QPolicy(1, 1), QPolicy(2, 2)]
     assert all(isinstance(p, LevelActor) for p in pol)
-    dyn = Logged(DynamicLevelK(1, pol, PARAMS))
+    dyn = Logged(DynamicLevelK(1, pol, PARAMS, variant))
     e = generate_encounters(30, np.random.default_rng(4), EncounterParams(hmd_max_m=2 * NM))
     pilots = PilotSet((dyn,), np.zeros((30, 2), np.int64))
-    simulate(e.state, e.plan, SimParams(duration_s=120.0), pilots, _rng())
-    for _, _, level, _, a in dyn.log:
+    simulate(e.state, e.plan, SimParams(duration_s=300.0), pilots, _rng())
+    conflicts = 0
+    for (_, status, level, ctrl, a), traffic in zip(dyn.log, dyn.traffic, strict=True):
         assert set(np.unique(level)) <= {1, 2} and a.min() >= LEFT and a.max() <= DOWN
+        np.testing.assert_array_equal(level[traffic == 0], 1)
+        if variant == "literal":
+            np.testing.assert_array_equal(level, np.where((status == 1) & ctrl, 2, 1))
+        conflicts += int(((status == 1) & ctrl).sum())
+    assert conflicts > 0
 
 
 def test_bad_arguments() -> None:

@@ -117,7 +117,7 @@ def test_rule_decides_only_an_empty_horizon_and_decide_equals_act() -> None:
 def test_shipped_policies_fly_the_rule_and_store_it(tmp_path: Path) -> None:
     for h in (5.0, 7.5, 10.0):
         for k in (1, 2):
-            assert load_policy(k, h).nav_rule in ("destination", "clearance")
+            assert load_policy(k, h).nav_rule == "clearance"
     # a sidecar written before the rule existed loads without it
     d = policies_dir()
     assert isinstance(d, Path)

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hasim.dynamics.params import DynamicsParams
+from hasim.geometry.cylinder import LOS_H_M, LOS_V_M
 from hasim.pilots.actions import DOWN, LEFT, PITCH_STEP_RAD, RIGHT, STRAIGHT, TURN_RAD, UP
 from hasim.pilots.observation import Observation
 from hasim.types import BoolArray, FloatArray, Int8Array
@@ -54,15 +56,16 @@ class ClearanceParams:
             track's course, m (0.25 nm).
         capture_height_m: settled height error below which the pilot holds the
             track's slope, m (300 ft: half the height one pitch pulse changes).
-        lateral_scale_m: cross-track error worth one unit when the planes compete, m.
-        vertical_scale_m: height error worth one unit, m.
+        lateral_scale_m: cross-track error worth one unit when the planes compete, m
+            (the horizontal separation, 5 nm).
+        vertical_scale_m: height error worth one unit, m (the vertical one, 1000 ft).
     """
 
-    tau_s: float = 10.0
+    tau_s: float = DynamicsParams().manned_tau_s
     capture_cross_m: float = 0.25 * NM
     capture_height_m: float = 300.0 * FT
-    lateral_scale_m: float = 5.0 * NM
-    vertical_scale_m: float = 1000.0 * FT
+    lateral_scale_m: float = LOS_H_M
+    vertical_scale_m: float = LOS_V_M
 
     def __post_init__(self) -> None:
         ok = (

@@ -261,7 +261,7 @@ class DynamicLevelK:
         self.prev_pred = None
 
     def reset(self, state: AircraftState) -> None:
-        """Start a run: uniform (prior) beliefs, base level everywhere, no memory."""
+        """Start a run: beliefs at the prior, base level everywhere, no memory."""
         self._init(state.n_worlds, state.n_aircraft)
 
     def _act(self, ctx: DecisionContext, level: int, obs: Observation) -> Int8Array:

@@ -186,7 +186,6 @@ class LevelKPolicy:
         nav_rule: ``"clearance"``, ``"destination"`` or ``"off"`` (module docstring;
             ``True``/``False`` are read as ``"destination"``/``"off"``). Off by
             default (a bare Q-function); the shipped policies store theirs.
-        clearance: parameters of the clearance rule.
         transform: the network output is Q (``"none"``) or h(Q) (``"sqrt"``, see
             :func:`value_transform`); :meth:`q_values` always returns Q.
         name: policy name (default ``"level{level}"``).
@@ -195,6 +194,8 @@ class LevelKPolicy:
     Attributes:
         name, level, obs_params, encoding, q, temperature, meta, goal_rule,
             goal_angle_rad, nav_rule, transform: as given.
+        clearance: parameters of the clearance rule (the defaults of
+            :class:`~hasim.pilots.clearance.ClearanceParams`; not stored in the sidecar).
         horizon_m: distance horizon, m.
     """
 
@@ -211,7 +212,6 @@ class LevelKPolicy:
         transform: ValueTransform = "none",
         goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD,
         nav_rule: NavRule | bool = "off",
-        clearance: ClearanceParams | None = None,
     ) -> None:
         if level not in (1, 2):
             raise ValueError(f"level-k: a learned policy has level 1 or 2, got {level}")
@@ -231,7 +231,7 @@ class LevelKPolicy:
         if nav_rule not in NAV_RULES:
             raise ValueError(f"level-k: unknown navigation rule {nav_rule!r}")
         self.nav_rule: NavRule = nav_rule
-        self.clearance = ClearanceParams() if clearance is None else clearance
+        self.clearance = ClearanceParams()
         if transform not in ("none", "sqrt"):
             raise ValueError(f"level-k: unknown value transform {transform!r}")
         self.transform: ValueTransform = transform
@@ -257,9 +257,12 @@ class LevelKPolicy:
 
         With a positive :attr:`temperature` the action is sampled from the softmax of
         ``Q / temperature`` (``rng`` is then required). With :attr:`goal_rule`, pilots
-        in the goal region fly straight; with :attr:`nav_rule`, pilots with nobody
-        within the horizon fly :func:`navigation_actions`. A greedy policy runs the
-        network only on the rows no rule decides (inactive rows: straight).
+        in the goal region fly straight; the navigation rule then decides its pilots:
+        ``"destination"``, those with nobody within the horizon fly
+        :func:`navigation_actions`; ``"clearance"``, those
+        :func:`~hasim.pilots.clearance.clearance_mask` selects fly back to their
+        clearance (:func:`~hasim.pilots.clearance.clearance_actions`). A greedy policy
+        runs the network only on the rows no rule decides (inactive rows: straight).
         """
         if self.temperature > 0.0:
             return self._rules(obs, self._choose(self.q_values(obs), rng))

@@ -31,6 +31,14 @@ commanded heading and pitch relative to the ideal line (``beta_h_cmd``, ``beta_v
 it drives the navigation rule of :mod:`hasim.pilots.levelk` (nobody within the horizon:
 fly the plan). Neither is a network input.
 
+The return to the clearance (:mod:`hasim.pilots.clearance`) reads the planned-track
+fields (:func:`hasim.geometry.track.track_offsets`): ``cross_track_m``,
+``alt_offset_m``, ``course_err`` (and its commanded counterpart), ``pitch``,
+``plan_slope``, ``speed``; and ``return_conflict``: 1 while flying back is not yet
+safe, because a return probe (straight lines for ``return_probe_s``, the LoS
+cylinder enlarged by ``return_margin``) meets another aircraft within the horizon.
+None of these is a network input either.
+
 Encounter types of the attended intruder: ``dpsi = wrap(psi_j - psi_i)`` of the
 horizontal velocities: ``|dpsi| >= enc_head_on_rad`` C#1 head-on (-1);
 ``|dpsi| <= enc_same_dir_rad`` C#4 same direction / overtaking (+1); otherwise

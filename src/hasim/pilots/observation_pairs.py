@@ -117,9 +117,12 @@ def _return_terms(
     back: ReturnPaths,
     a: IntArray,
     b: IntArray,
+    near: BoolArray,
     p: ObservationParams,
 ) -> tuple[BoolArray, BoolArray]:
-    """Pairs a, b within each other's horizon: does a's return probe meet b (and b's a)?
+    """Pairs a, b: does a's return probe meet b (and b's a)? False where not ``near``.
+
+    Only the ``near`` pairs (within each other's horizon, both active) are probed.
 
     A probe flies straight lines for ``return_probe_s`` and fails on a conflict with
     the LoS cylinder enlarged by ``return_margin`` in any of: both aircraft on their
@@ -144,8 +147,12 @@ def _return_terms(
     probe = p.return_probe_s
     d, h = p.return_margin * p.los_h_m, p.return_margin * p.los_v_m
     FP, VP = back.foot, back.vp
+    sel = np.flatnonzero(near)
+    out_ab, out_ba = np.zeros(near.shape, bool), np.zeros(near.shape, bool)
+    if sel.size == 0:
+        return out_ab, out_ba
+    a, b = a[sel], b[sel]
     r = P[:, b] - P[:, a]
-    near = _traffic_terms(r, p)
     lo_a, hi_a = np.minimum(P[2, a], FP[2, a]), np.maximum(P[2, a], FP[2, a])
     lo_b, hi_b = np.minimum(P[2, b], FP[2, b]), np.maximum(P[2, b], FP[2, b])
     sweep = (r[0] * r[0] + r[1] * r[1] < p.los_h_m * p.los_h_m) & (
@@ -156,7 +163,8 @@ def _return_terms(
         | hit(r, V[:, b] - V[:, a], probe)
         | hit(FP[:, b] - FP[:, a], VP[:, b] - VP[:, a], probe)
     )
-    return near & (now | way_back(a, b)), near & (now | way_back(b, a))
+    out_ab[sel], out_ba[sel] = now | way_back(a, b), now | way_back(b, a)
+    return out_ab, out_ba
 
 
 def _pair_terms(
@@ -215,8 +223,8 @@ def select_dense(
     base = (np.arange(w_n) * n)[:, None]
     a, b = (base + iu).ravel(), (base + ju).ravel()
     d_ab, d_ba, tk, rng2, near = _pair_terms(P, V, F, a, b, p)
-    ret_ab, ret_ba = _return_terms(P, V, back, a, b, p)
     ok = act.ravel()[a] & act.ravel()[b]
+    ret_ab, ret_ba = _return_terms(P, V, back, a, b, near & ok, p)
     m = iu.size
     det = np.where(
         lower, (d_ab & ok).reshape(w_n, m)[:, pidx], (d_ba & ok).reshape(w_n, m)[:, pidx]
@@ -270,7 +278,7 @@ def select_pruned(
     w1, i1, j1 = candidate_pairs(state.pos, state.vel, state.active, reach_h, reach_v, 0.0)
     a1, b1 = w1 * n + i1, w1 * n + j1
     near = _traffic_terms(P[:, b1] - P[:, a1], p)
-    ret_ab, ret_ba = _return_terms(P, V, back, a1, b1, p)
+    ret_ab, ret_ba = _return_terms(P, V, back, a1, b1, near, p)
     traffic, close = np.zeros(w_n * n, bool), np.zeros(w_n * n, bool)
     traffic[a1[near]] = traffic[b1[near]] = True
     close[a1[ret_ab]] = close[b1[ret_ba]] = True
