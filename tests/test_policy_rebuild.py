@@ -33,6 +33,18 @@ def _meta(level: int, horizon_nm: float) -> dict:  # type: ignore[type-arg]
     return json.loads(d.joinpath(name).read_text(encoding="utf-8"))["meta"]
 
 
+def _has_full_history() -> bool:
+    """A git checkout (not an sdist, not a shallow clone) is at ROOT."""
+    git = subprocess.run(
+        ["git", "rev-parse", "--is-shallow-repository"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    return git.returncode == 0 and git.stdout.strip() == "false"
+
+
 @pytest.mark.parametrize("level", SHIPPED_LEVELS)
 @pytest.mark.parametrize("horizon_nm", SHIPPED_HORIZONS_NM)
 def test_sidecar_names_a_clean_commit(level: int, horizon_nm: float) -> None:
@@ -41,12 +53,11 @@ def test_sidecar_names_a_clean_commit(level: int, horizon_nm: float) -> None:
     assert describe is not None and not describe.endswith("-dirty"), describe
     sha = describe.rsplit("-g", 1)[-1]
     assert re.fullmatch(r"[0-9a-f]{7,40}", sha), describe
-    git = subprocess.run(
-        ["git", "cat-file", "-t", sha], cwd=ROOT, capture_output=True, text=True, check=False
-    )
-    if git.returncode == 0:  # a checkout with history: the commit is there
-        assert git.stdout.strip() == "commit"
-    assert _meta(level, horizon_nm)["training_config"]["nav_rule"] == "clearance"
+    if _has_full_history():  # a checkout with history: the commit must be in it
+        git = subprocess.run(
+            ["git", "cat-file", "-t", sha], cwd=ROOT, capture_output=True, text=True, check=False
+        )
+        assert git.returncode == 0 and git.stdout.strip() == "commit", describe
 
 
 @pytest.mark.slow

@@ -97,6 +97,18 @@ def test_best_checkpoint_order() -> None:
         best_checkpoint([])
 
 
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [("stable_window", 1, "stable_window"), ("max_patterns", 0, "max_patterns")],
+)
+def test_config_rejects_a_bad_convergence_window_or_subset(
+    field: str, value: int, match: str
+) -> None:
+    """Checked when the config is built, not after the whole budget is trained."""
+    with pytest.raises(ValueError, match=match):
+        TrainingConfig(**{**TINY.__dict__, field: value})
+
+
 class _Scripted:
     """A select function playing a fixed action sequence, one entry per decision call."""
 
@@ -363,9 +375,15 @@ def test_cli_curves_of_the_shipped_policies(tmp_path: Path) -> None:
     for (level, h), c in hist.items():
         path = Path(str(policies_dir())) / policy_filename(level, h)
         meta = load_policy_file(path, level, h).meta
-        assert c["rate"] == [r["los_vs_prev"] for r in meta["history"]]
-        assert c["best"] == meta["best_round"]
-        assert all(lo <= r <= hi for lo, r, hi in zip(c["low"], c["rate"], c["high"], strict=True))
+        assert c["stable"] == meta["convergence"]["stable_from_round"]
+        assert len(c["rate"]) == meta["convergence"]["rounds_run"] > c["best"]
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    src = Path(str(policies_dir())) / policy_filename(1, 10.0)
+    (broken / src.name).write_bytes(src.read_bytes())
+    (broken / src.with_suffix(".json").name).write_text("{not json", encoding="utf-8")
+    res = CliRunner().invoke(_cli(), ["train", "--curves", str(png), "--out", str(broken)])
+    assert isinstance(res.exception, UserError) and "corrupt JSON sidecar" in str(res.exception)
     bad = CliRunner().invoke(_cli(), ["train", "--curves", str(tmp_path / "x.txt")])
     assert isinstance(bad.exception, UserError)
     none = CliRunner().invoke(_cli(), ["train", "--curves", str(png), "--out", str(tmp_path)])

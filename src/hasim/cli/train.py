@@ -135,23 +135,19 @@ def _curves(out: Path | None, png: Path, console: Console) -> None:
     """The validation curves of the policies in ``out`` (default: shipped) as one PNG."""
     from hasim.pilots.training.jobs import validation_history
     from hasim.viz.encounter_plots import save_png
-    from hasim.viz.training_plots import Curve, training_figure
+    from hasim.viz.training_plots import validation_figure
 
     if out is not None and not out.is_dir():
         raise UserError(f"--out {out}: no such directory")
     if png.suffix.lower() != ".png" or png.is_dir():
         raise UserError(f"--curves {png}: expected a .png file name")
-    hist = validation_history(out)
+    try:
+        hist = validation_history(out)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
     if not hist:
         raise UserError(f"--out {out}: no policy sidecars there")
-    panels: dict[str, list[Curve]] = {}
-    for (level, h), c in sorted(hist.items()):
-        name = f"level {level} vs level {level - 1}"
-        panels.setdefault(name, []).append(
-            Curve(f"{h:g} nm", c["rate"], c["low"], c["high"], c["best"], c["stable"])
-        )
-    n = next(iter(hist.values()))["n"]
-    fig = training_figure(panels, f"validation LoS rate per round ({n} encounters, 95% Wilson)")
+    fig = validation_figure(hist)
     try:
         save_png(fig, png)
     except OSError as exc:

@@ -52,6 +52,7 @@ __all__ = [
     "load",
     "load_q",
     "q_scale_for",
+    "read_sidecar",
     "save_q",
     "sidecar_path",
 ]
@@ -229,7 +230,9 @@ def sidecar_path(path: str | Path) -> Path:
     return Path(path).with_suffix(".json")
 
 
-def _read_sidecar(path: Path) -> dict[str, Any]:
+def read_sidecar(path: str | Path) -> dict[str, Any]:
+    """The checked JSON sidecar of the ``.npz`` file ``path`` (ValueError naming the file)."""
+    path = Path(path)
     side = sidecar_path(path)
     if not side.is_file():
         raise ValueError(f"{side}: missing JSON sidecar of {path.name}")
@@ -279,7 +282,7 @@ def load(path: str | Path, spec_version: str | int) -> tuple[MLP, dict[str, Any]
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such MLP file")
-    side = _read_sidecar(path)
+    side = read_sidecar(path)
     meta: dict[str, Any] = side["meta"]
     found = meta.get("spec_version")
     if found != spec_version:

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["Curve", "training_figure"]
+__all__ = ["Curve", "training_figure", "validation_figure"]
 
 FIG_SIZE_IN: tuple[float, float] = (10.0, 4.0)
 """Figure size, inches (1000 x 400 pixels at 100 dpi)."""
@@ -70,3 +71,16 @@ def training_figure(panels: Mapping[str, Sequence[Curve]], title: str = "") -> F
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def validation_figure(history: Mapping[tuple[int, float], Mapping[str, Any]]) -> Figure:
+    """:func:`training_figure` of validation curves keyed by (level, horizon nm), each a
+    mapping with ``rate``, ``low``, ``high``, ``best``, ``stable`` and ``n``
+    (:func:`hasim.pilots.training.jobs.validation_history`): one panel per level."""
+    panels: dict[str, list[Curve]] = {}
+    for (level, h), c in sorted(history.items()):
+        panels.setdefault(f"level {level} vs level {level - 1}", []).append(
+            Curve(f"{h:g} nm", c["rate"], c["low"], c["high"], c["best"], c["stable"])
+        )
+    n = next(iter(history.values()))["n"] if history else 0
+    return training_figure(panels, f"validation LoS rate per round ({n} encounters, 95% Wilson)")

@@ -152,7 +152,7 @@ def fitted_q_iteration(
         if rng is None:
             raise ValueError("nfq: subsampling patterns needs an rng")
         sel = np.sort(rng.choice(x.shape[0], size=max_patterns, replace=False))
-        x, y, w = x[sel], y[sel], np.asarray(w)[sel]
+        x, y, w = x[sel], y[sel], w[sel]
     if hint_x is not None and hint_weight > 0.0:
         x = np.concatenate([x, hint_x])
         y = np.concatenate([y, np.zeros(hint_x.shape[0])])

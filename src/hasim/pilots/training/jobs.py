@@ -22,9 +22,10 @@ from typing import Any
 from hasim.pilots.base import PilotPolicy
 from hasim.pilots.encoding import OBSERVATION_SPEC_VERSION
 from hasim.pilots.levelk import Level0Policy, LevelKPolicy, obs_params_for
+from hasim.pilots.mlp import read_sidecar
 from hasim.pilots.policy_store import (
+    POLICY_FORMAT,
     SHIPPED_HORIZONS_NM,
-    SHIPPED_LEVELS,
     load_policy,
     load_policy_file,
     policies_dir,
@@ -32,6 +33,7 @@ from hasim.pilots.policy_store import (
     save_policy,
 )
 from hasim.pilots.training.trainer import (
+    DEFAULT_STABLE_WINDOW,
     RoundStats,
     TrainingConfig,
     TrainingResult,
@@ -249,35 +251,45 @@ def train_all(
 
 
 def validation_history(out_dir: str | Path | None = None) -> dict[tuple[int, float], Any]:
-    """Per (level, horizon): the validation curve of the policies in ``out_dir``
-    (default: the shipped ones) from their sidecars.
+    """Per (level, horizon): the validation curve of every policy in ``out_dir``
+    (default: the shipped ones), read from the sidecars.
 
     Returns:
         (level, horizon_nm) -> ``{"rate", "low", "high"}`` (per round, fractions, with
         95% Wilson bounds), ``"best"`` (the kept round), ``"stable"`` (the first
-        stable round of :func:`~hasim.pilots.training.trainer.stable_round`, or None)
+        stable round the sidecar stores, :func:`~hasim.pilots.training.trainer.stable_round`;
+        recomputed with the default window for sidecars written before it was stored)
         and ``"n"`` (validation encounters).
-    """
-    import json
 
+    Raises:
+        ValueError: a corrupt or foreign sidecar (one line naming the file).
+    """
+    src = policies_dir() if out_dir is None else Path(out_dir)
     out: dict[tuple[int, float], Any] = {}
-    for level in SHIPPED_LEVELS:
-        for h in SHIPPED_HORIZONS_NM:
-            name = policy_filename(level, h)[:-4] + ".json"
-            src = policies_dir().joinpath(name) if out_dir is None else Path(out_dir) / name
-            if not src.is_file():
-                continue
-            meta = json.loads(src.read_text(encoding="utf-8"))["meta"]
+    for npz in sorted(Path(str(src)).glob("*.npz")):
+        meta = read_sidecar(npz)["meta"]
+        if meta.get("policy_format") != POLICY_FORMAT:
+            continue
+        try:
+            level, h = int(meta["level"]), float(meta["horizon_nm"])
             n = int(meta["validation"]["encounters"])
             rates = [float(r["los_vs_prev"]) for r in meta["history"]]
-            bounds = [wilson_interval(round(r * n), n) for r in rates]
-            window = int(meta.get("convergence", {}).get("window", 4))
-            out[(level, h)] = {
-                "rate": rates,
-                "low": [b[0] for b in bounds],
-                "high": [b[1] for b in bounds],
-                "best": int(meta["best_round"]),
-                "stable": stable_round(rates, n, window),
-                "n": n,
-            }
+            best = int(meta["best_round"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{npz.with_suffix('.json')}: no validation history ({exc})") from None
+        conv = meta.get("convergence")
+        stable = (
+            conv["stable_from_round"]
+            if isinstance(conv, dict) and "stable_from_round" in conv
+            else stable_round(rates, n, DEFAULT_STABLE_WINDOW)
+        )
+        bounds = [wilson_interval(round(r * n), n) for r in rates]
+        out[(level, h)] = {
+            "rate": rates,
+            "low": [lo for lo, _ in bounds],
+            "high": [hi for _, hi in bounds],
+            "best": best,
+            "stable": stable,
+            "n": n,
+        }
     return out

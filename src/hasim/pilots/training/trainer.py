@@ -66,6 +66,7 @@ from hasim.types import BoolArray
 from hasim.units import m_to_nm
 
 __all__ = [
+    "DEFAULT_STABLE_WINDOW",
     "Checkpoint",
     "Evaluator",
     "RoundStats",
@@ -74,6 +75,10 @@ __all__ = [
     "best_checkpoint",
     "train_level",
 ]
+
+
+DEFAULT_STABLE_WINDOW: int = 4
+"""Rounds of the convergence rule (:func:`stable_round`)."""
 
 
 @dataclass(frozen=True)
@@ -160,7 +165,7 @@ class TrainingConfig:
     goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD
     nav_rule: NavRule = "clearance"
     max_patterns: int | None = None
-    stable_window: int = 4
+    stable_window: int = DEFAULT_STABLE_WINDOW
     stop_when_stable: bool = False
     transform: ValueTransform = "sqrt"
     validation_n: int = 500
@@ -180,6 +185,10 @@ class TrainingConfig:
             raise ValueError("train: gamma must be in [0, 1)")
         if self.validation_seed == self.seed:
             raise ValueError("train: the validation seed must differ from the training seed")
+        if self.stable_window < 2:
+            raise ValueError("train: stable_window (the convergence window) must be >= 2")
+        if self.max_patterns is not None and self.max_patterns < 1:
+            raise ValueError("train: max_patterns must be >= 1 (or None: every pattern)")
 
     def explore_value(self, rnd: int) -> float:
         """Exploration parameter of round ``rnd`` (geometric from start to end)."""
@@ -388,7 +397,7 @@ def train_level(
                 config.pattern_weight,
                 config.transform,
                 config.max_patterns,
-                rng if config.max_patterns is not None else None,
+                rng,
             )
         assert it is not None
         ck = evaluator(as_policy(q), rnd)
