@@ -32,11 +32,20 @@ FIGURES: tuple[str, ...] = (
 
 
 def run(rule: str, seeds: list[int], mode: str, resolver: str) -> list[dict[str, Any]]:
-    """The summaries of the seeds' runs with every level-k policy flying ``rule``."""
-    for level in (1, 2):  # the registry's shared policies: every pilot of the run
-        level_policy_for(level, 10.0).nav_rule = rule  # type: ignore[union-attr]
-    cfg = parse_airspace_run({"mode": mode, "resolver": resolver}, "benchmark")
-    return [simulate_airspace(cfg, s).summary for s in seeds]
+    """The summaries of the seeds' runs with every level-k policy flying ``rule``.
+
+    The runs' pilots share the registry's 10 nm policies, so the rule is set on those
+    for the runs and put back afterwards."""
+    shared = [level_policy_for(level, 10.0) for level in (1, 2)]
+    saved = [p.nav_rule for p in shared]  # type: ignore[union-attr]
+    try:
+        for p in shared:
+            p.nav_rule = rule  # type: ignore[union-attr]
+        cfg = parse_airspace_run({"mode": mode, "resolver": resolver}, "benchmark")
+        return [simulate_airspace(cfg, s).summary for s in seeds]
+    finally:
+        for p, r in zip(shared, saved, strict=True):
+            p.nav_rule = r  # type: ignore[union-attr]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--horizons", default="5,7.5,10")
     args = ap.parse_args(argv)
     enc = generate_encounters(args.n, np.random.default_rng(args.seed))
-    search = SearchParams(t_end_s=enc.state.t + study_duration_s(enc, 60.0))
+    search = SearchParams(t_end_s=enc.state.t + study_duration_s(enc))
     print(f"# {args.n} encounters, generate_encounters(n, default_rng({args.seed}))")
     print("| horizon | label | difficult | " + " | ".join(REASON_NAMES) + " | nodes | time |")
     print("|---|---|---|" + "---|" * len(REASON_NAMES) + "---|---|")

@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     args = encounter_args(__doc__, argv)
     h = args.horizon_nm
     enc = generate_encounters(args.n, np.random.default_rng(args.seed))
-    duration = study_duration_s(enc, 60.0)
+    duration = study_duration_s(enc)
     label = label_difficult(
         enc.state, enc.plan, h, search=SearchParams(t_end_s=enc.state.t + duration),
         responders=RESPONDERS["own"], own_detection=True,

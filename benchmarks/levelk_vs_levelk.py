@@ -64,7 +64,7 @@ class FirstActions:
 def main(argv: list[str] | None = None) -> int:
     args = encounter_args(__doc__, argv)
     enc = generate_encounters(args.n, np.random.default_rng(args.seed))
-    params = SimParams(duration_s=study_duration_s(enc, 60.0), saa_equipped="none")
+    params = SimParams(duration_s=study_duration_s(enc), saa_equipped="none")
     for level in (1, 2):
         pol = FirstActions(level_policy_for(level, args.horizon_nm), args.n)
         pilots = PilotSet((pol,), np.zeros((args.n, 2), np.int64))

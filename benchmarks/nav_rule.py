@@ -15,6 +15,7 @@ the own aircraft (docs/pilots.md, "Back to the clearance").
 from __future__ import annotations
 
 import argparse
+import copy
 
 import numpy as np
 
@@ -33,11 +34,9 @@ def with_rule(p: PilotPolicy, rule: NavRule) -> PilotPolicy:
     """The same network and rules, with navigation rule ``rule`` (level-0 unchanged)."""
     if not isinstance(p, LevelKPolicy):
         return p
-    return LevelKPolicy(
-        p.q, p.level, p.obs_params, p.encoding, p.temperature,
-        goal_rule=p.goal_rule, transform=p.transform, goal_angle_rad=p.goal_angle_rad,
-        nav_rule=rule,
-    )  # fmt: skip
+    out = copy.copy(p)  # shares the (read-only) network
+    out.nav_rule = rule
+    return out
 
 
 def _cell(out: PairOutcome, ref: PairOutcome | None) -> str:

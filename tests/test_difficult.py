@@ -32,7 +32,6 @@ from hasim.studies.encounters.difficult import (
     NO_LOS,
     UNDECIDED,
     SearchParams,
-    difficult_mask,
     label_difficult,
 )
 from hasim.types import Int8Array
@@ -191,7 +190,6 @@ def test_deterministic(enc: EncounterSet, labels: dict[float, D.DifficultResult]
     r = label_difficult(enc.state, enc.plan, 7.5)
     for f in dataclasses.fields(r):
         np.testing.assert_array_equal(getattr(r, f.name), getattr(labels[7.5], f.name))
-    np.testing.assert_array_equal(difficult_mask(enc.state, enc.plan, 7.5), r.difficult)
 
 
 # --- brute force ------------------------------------------------------------------------

@@ -40,7 +40,9 @@ from hasim.studies.encounters.study import (
     study_duration_s,
 )
 from hasim.studies.encounters.summary import (
+    dynamic_effects,
     encounters_table,
+    pooled_rates,
     study_summary,
     summary_text,
     write_encounter_study,
@@ -190,6 +192,47 @@ def test_per_pairing_labels_nest_between_the_joint_label_and_straight_flight(
     assert rows["L0vL0"]["difficult_rate"] == rows["L0vL0"]["los_rate"]
     by = small_summary["difficult_by_responders"]["10"]
     assert set(by) == {"own", "none"} and by["own"]["count"] == int(own.sum())
+
+
+def test_pooled_rows_and_paired_effects_worked_values(small: EncounterStudyResult) -> None:
+    """Hand-set outcomes on the study's encounters: L1vL1 loses 0-3, D1vL1 loses 3-4;
+    L2vL2 loses 10-15, D2vL2 loses 10; encounters 0 and 10 are difficult (both pilots
+    respond). Counted by hand: over all, static 10 and dynamic 3 LoS, saved 8 (0-2,
+    11-15), lost 1 (4), both 2 (3, 10); over the regular ones saved 7, lost 1, both 1."""
+    n = N_SMALL
+    los = {"L1vL1": [0, 1, 2, 3], "D1vL1": [3, 4], "L2vL2": list(range(10, 16)), "D2vL2": [10]}
+    tmpl = small.cases[(10.0, "L1vL0")]
+    cases = {}
+    for p, idx in los.items():
+        mask = np.zeros(n, bool)
+        mask[idx] = True
+        cases[(10.0, p)] = dataclasses.replace(tmpl, pairing=p, los=mask)
+    diff = np.zeros(n, bool)
+    diff[[0, 10]] = True
+    label = dataclasses.replace(small.pairing_labels[(10.0, "own")], difficult=diff)
+    res = dataclasses.replace(small, cases=cases, pairing_labels={(10.0, "both"): label})
+    pooled = pooled_rates(res, 10.0)
+    assert set(pooled) == {"level_k_vs_level_k", "dynamic_vs_level_k"}  # no L1vL0 here
+    st, dy = pooled["level_k_vs_level_k"], pooled["dynamic_vs_level_k"]
+    assert (st["n"], st["los_count"], st["n_regular"], st["los_regular_count"]) == (
+        2 * n,
+        10,
+        2 * n - 4,
+        8,
+    )
+    assert (dy["los_count"], dy["los_regular_count"]) == (3, 2)
+    eff = dynamic_effects(res, 10.0)
+    a, r = eff["pooled"]["all"], eff["pooled"]["regular"]
+    assert (a["n"], a["static_los"], a["dynamic_los"]) == (2 * n, 10, 3)
+    assert (a["saved"], a["lost"], a["lost_by_both"]) == (8, 1, 2)
+    assert a["difference"] == pytest.approx(-7 / (2 * n), abs=1e-6)
+    assert (r["n"], r["saved"], r["lost"], r["lost_by_both"]) == (2 * n - 4, 7, 1, 1)
+    lo, hi = r["difference_ci95"]
+    assert lo < r["difference"] < hi
+    assert r["p_value"] == pytest.approx(2 * 9 / 256, abs=1e-6)  # exact McNemar, 1 of 8
+    one = eff["D1vL1"]["all"]
+    assert (one["n"], one["saved"], one["lost"], one["lost_by_both"]) == (n, 3, 1, 1)
+    assert eff["D1vL1"]["static"] == ["L1vL1"] and eff["pooled"]["dynamic"] == ["D1vL1", "D2vL2"]
 
 
 def test_study_is_deterministic(small: EncounterStudyResult) -> None:

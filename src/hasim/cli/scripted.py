@@ -1,6 +1,7 @@
 """``hasim scripted [--out DIR] [--write-docs]``: the paper's two scripted encounters.
 
-Paper IV-A, Figs. 6-17; DESIGN 8.2, 9.2. Eight runs (two scenarios x four cases), each
+Paper IV-A, Figs. 6-17; DESIGN 8.2, 9.2. Ten runs (two scenarios x the paper's four
+cases and the literal dynamic pilot), each
 in ``DIR/<scenario>_<case>/`` in the layout of ``hasim run`` (so ``hasim replay`` works on
 it), the figures ``DIR/*.png`` and ``DIR/summary.json``
 (:func:`hasim.studies.scripted.study.run_scripted`). ``--write-docs`` copies the figures to
@@ -29,7 +30,7 @@ def scripted_command(
     write_docs: WriteDocsOption = False,
     docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
-    """Scripted encounters 1 and 2 in four cases: trajectories, distances, summary."""
+    """Scripted encounters 1 and 2 in five cases: trajectories, distances, summary."""
     from hasim.studies.scripted.study import run_scripted
 
     if out.exists() and not out.is_dir():

@@ -3,7 +3,7 @@
 * :mod:`hasim.studies.encounters`: IV-A, Fig. 5, random single encounters (5000 per
   horizon and pairing) with the difficult-to-resolve oracle;
 * :mod:`hasim.studies.scripted`: IV-A, Figs. 6-17, the two scripted encounters in
-  four cases;
+  the paper's four cases and with the literal dynamic pilot;
 * :mod:`hasim.studies.airspace`: II and IV-B, Fig. 1, the crowded airspace (188 manned
   aircraft + 3 UAS), the responsibility modes and the pilot level mix;
 * :mod:`hasim.studies.responsibility`: IV-B, Figs. 18-21, who resolves, and the

@@ -79,7 +79,6 @@ __all__ = [
     "UNDECIDED",
     "DifficultResult",
     "SearchParams",
-    "difficult_mask",
     "label_difficult",
 ]
 
@@ -114,16 +113,17 @@ class DifficultResult:
 
 
 def _detected(
-    nodes: Nodes, state: AircraftState, plan: FlightPlan, obs: ObservationParams, t: float,
+    nodes: Nodes, state: AircraftState, plan: FlightPlan, obs: ObservationParams,
     vel: FloatArray | None = None,
 ) -> BoolArray:  # fmt: skip
     """(2, B) pilot i of each node detects the other now (its own observation, status 1).
 
     ``vel`` (B, 2, 3) replaces the nodes' velocities (the initial state's, before any
-    step recomputed them from heading and pitch)."""
+    step recomputed them from heading and pitch). The nodes need not share an instant:
+    the observation does not depend on the time."""
     ww = nodes.w
     st = state.replace(
-        t=t, pos=np.stack([nodes.x.T, nodes.y.T, nodes.z.T], axis=-1),
+        pos=np.stack([nodes.x.T, nodes.y.T, nodes.z.T], axis=-1),
         vel=vel if vel is not None else np.stack([nodes.vx.T, nodes.vy.T, nodes.vz.T], axis=-1),
         active=state.active[ww], kind=state.kind[ww],
         psi_cmd=nodes.pc.T.copy(), theta_cmd=nodes.tc.T.copy(),
@@ -154,7 +154,7 @@ def _straight(
         live &= ~los
         if k % per == 0:
             t = c.t0 + k * sp.dt_s
-            sees = _detected(cur, state, plan, obs, t, state.vel[cur.w] if k == 0 else None)
+            sees = _detected(cur, state, plan, obs, state.vel[cur.w] if k == 0 else None)
             det = live & ((sees & resp).any(axis=0) if own_detection else sees.any(axis=0))
             root = cur.take(np.nonzero(det)[0])
             may = sees[:, det] if own_detection else np.ones((2, root.size), bool)
@@ -276,8 +276,7 @@ def label_difficult(
                 continue
             ch = children(opened, pid[sel], joint[sel], c)
             if own_detection and ch.size:
-                t_ch = c.t0 + float(ch.k[0]) * sp.dt_s  # every child is at the same instant
-                ch.free = ch.free | (resp[:, None] & _detected(ch, state, plan, obs, t_ch))
+                ch.free = ch.free | (resp[:, None] & _detected(ch, state, plan, obs))
             n_nodes += ch.size
             safe, dead = evaluate_nodes(ch, c)
             _resolve(ch, safe, level, reason, esc)
@@ -289,18 +288,3 @@ def label_difficult(
         opened = nxt.take(np.argsort(nxt.w, kind="stable"))
     difficult = (reason == LOS_FIRST) | (reason == HOPELESS)
     return DifficultResult(difficult, reason, t_det, esc, depth, n_nodes)
-
-
-def difficult_mask(
-    state: AircraftState,
-    plan: FlightPlan,
-    horizon_nm: float,
-    obs_params: ObservationParams | None = None,
-    dyn: DynamicsParams | None = None,
-    search: SearchParams | None = None,
-) -> BoolArray:
-    """(W,) True where the (encounter, horizon) pair is difficult to resolve.
-
-    The arguments are those of :func:`label_difficult`.
-    """
-    return label_difficult(state, plan, horizon_nm, obs_params, dyn, search).difficult

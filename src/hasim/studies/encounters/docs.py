@@ -66,14 +66,12 @@ def _claims(s: Mapping[str, Any]) -> list[str]:
                 out.append(_claim(lab, PAPER[key], r["los_rate"], r["los_rate_ci95"], p))
         if q := _pool(s, h, "level_k_vs_level_k_minus_1"):
             out.append(_claim(lab, PAPER[key], q["los_rate"], q["los_rate_ci95"], "pooled"))
+    labels = s.get("difficult_by_responders", {}).get("10", {})
     for p in ("L1vL0", "L2vL1"):
         r = _row(s, 10.0, p)
-        if r and r.get("responders"):
-            n = r["n"]
-            k = round(r["difficult_rate"] * n)
-            lo, hi = wilson_interval(k, n)
+        if r and (own := labels.get(r.get("responders"))):
             out.append(_claim("difficult share, 10 nm (the pairing's label)",
-                              PAPER["difficult_10nm"], k / n, [lo, hi], p))  # fmt: skip
+                              PAPER["difficult_10nm"], own["rate"], own["ci95"], p))  # fmt: skip
     for p in ("L1vL0", "L2vL1"):
         r = _row(s, 10.0, p)
         if r and r["los_count"]:

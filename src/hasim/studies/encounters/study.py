@@ -6,9 +6,10 @@ pilot; ...) the same ``n`` random encounters (:func:`hasim.scenarios.encounters.
 generate_encounters`, drawn once from ``default_rng(seed)``) fly as ONE batched
 simulation (W = n worlds of 2 aircraft). Sharing the encounters makes the differences
 between pairings paired comparisons. Each encounter is also labelled "difficult to
-resolve" for its horizon (:func:`hasim.studies.encounters.difficult.label_difficult`), once per
-horizon, with the study's end time, so the label is exactly what the simulation can
-count.
+resolve" for its horizon (:func:`hasim.studies.encounters.difficult.label_difficult`) with
+the study's end time, so the label is exactly what the simulation can count: once with
+the joint label and once per set of responding pilots of the pairings (the per-pairing
+label).
 
 Duration: every world is simulated until the last encounter of the set is
 ``post_cpa_s`` (60 s) past its closest point of approach, ``ceil(max t_cpa +
@@ -45,6 +46,7 @@ from hasim.types import BoolArray, FloatArray, IntArray
 __all__ = [
     "DEFAULT_HORIZONS_NM",
     "DEFAULT_PAIRINGS",
+    "DEFAULT_POST_CPA_S",
     "RESPONDERS",
     "CaseOutcome",
     "EncounterStudyConfig",
@@ -86,6 +88,10 @@ Progress = Callable[[str, int, int], None]
 def default_pilot_factory(spec: PilotSpec) -> PilotPolicy:
     """The registry's policy for ``spec`` (:func:`hasim.pilots.registry.get_pilot`)."""
     return spec.build()
+
+
+DEFAULT_POST_CPA_S: float = 60.0
+"""Simulated time after the latest CPA of an encounter set, s."""
 
 
 @dataclass(frozen=True)
@@ -180,7 +186,7 @@ class EncounterStudyConfig:
     horizons_nm: tuple[float, ...] = DEFAULT_HORIZONS_NM
     pairings: tuple[str, ...] = DEFAULT_PAIRINGS
     seed: int = 0
-    post_cpa_s: float = 60.0
+    post_cpa_s: float = DEFAULT_POST_CPA_S
     workers: int = 1
     encounter_params: EncounterParams = field(default_factory=EncounterParams)
 
@@ -262,8 +268,14 @@ class EncounterStudyResult:
     timings_s: dict[str, float]
     pilots: str = "trained policies (hasim.pilots.registry)"
 
+    def label_for(self, h: float, pairing: str) -> DifficultResult:
+        """The per-pairing difficult label of ``pairing`` at horizon ``h`` (nm)."""
+        return self.pairing_labels[(h, parse_pairing(pairing).responders_key)]
 
-def study_duration_s(enc: EncounterSet, post_cpa_s: float, dt_s: float = 1.0) -> float:
+
+def study_duration_s(
+    enc: EncounterSet, post_cpa_s: float = DEFAULT_POST_CPA_S, dt_s: float = 1.0
+) -> float:
     """Simulated time: the latest CPA plus ``post_cpa_s``, rounded up to whole steps, s."""
     t = float(np.max(enc.t_cpa_s, initial=0.0)) + post_cpa_s
     return max(dt_s, math.ceil(t / dt_s) * dt_s)
@@ -301,7 +313,7 @@ def run_case(
         horizon_nm: distance horizon of the pilots, nm.
         pairing: pairing name (:func:`parse_pairing`).
         duration_s: simulated time, s.
-        seed: the study seed (the batch's generator: :func:`_sim_seed`).
+        seed: the study seed (the batch's generator: :func:`sim_seed`).
         factory: pilot factory (default: the registry).
         progress: the engine's ``(steps_done, n_steps)`` callback.
     """

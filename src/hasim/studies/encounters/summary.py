@@ -162,8 +162,7 @@ def _pool_masks(res: EncounterStudyResult, h: float, pairings: tuple[str, ...]) 
     if any((h, p) not in res.cases for p in pairings):
         return None
     los = np.concatenate([res.cases[(h, p)].los for p in pairings])
-    keys = [parse_pairing(p).responders_key for p in pairings]
-    diff = np.concatenate([res.pairing_labels[(h, k)].difficult for k in keys])
+    diff = np.concatenate([res.label_for(h, p).difficult for p in pairings])
     return los, diff
 
 
@@ -214,12 +213,12 @@ def dynamic_effects(res: EncounterStudyResult, h: float) -> dict[str, Any]:
     responders, so the same regular set)."""
     out: dict[str, Any] = {}
     for name, pairs in EFFECTS.items():
-        if any((h, p) not in res.cases for pair in pairs for p in pair):
+        static_masks = _pool_masks(res, h, tuple(s for s, _ in pairs))
+        dynamic_masks = _pool_masks(res, h, tuple(d for _, d in pairs))
+        if static_masks is None or dynamic_masks is None:
             continue
-        static = np.concatenate([res.cases[(h, s)].los for s, _ in pairs])
-        dynamic = np.concatenate([res.cases[(h, d)].los for _, d in pairs])
-        keys = [parse_pairing(s).responders_key for s, _ in pairs]
-        reg = ~np.concatenate([res.pairing_labels[(h, k)].difficult for k in keys])
+        (static, diff), (dynamic, _) = static_masks, dynamic_masks
+        reg = ~diff
         out[name] = {
             "static": [s for s, _ in pairs],
             "dynamic": [d for _, d in pairs],
@@ -255,8 +254,8 @@ def study_summary(res: EncounterStudyResult) -> dict[str, Any]:
         }
         results[_hkey(h)] = {}
     for (h, p), out in res.cases.items():
+        own = res.label_for(h, p).difficult
         key = parse_pairing(p).responders_key
-        own = res.pairing_labels[(h, key)].difficult
         results[_hkey(h)][p] = _case_summary(out, own, res.labels[h].difficult, key, cfg.seed)
     ep = {
         k: _num(v) if isinstance(v, float) else v for k, v in asdict(cfg.encounter_params).items()
@@ -304,7 +303,7 @@ def encounters_table(res: EncounterStudyResult) -> pa.Table:
     parts = []
     for (h, p), out in res.cases.items():
         lab = res.labels[h]
-        own = res.pairing_labels[(h, parse_pairing(p).responders_key)]
+        own = res.label_for(h, p)
         cols: dict[str, Any] = {
             "encounter": np.arange(w, dtype=np.int32),
             "seed": np.full(w, res.config.seed, np.int64),

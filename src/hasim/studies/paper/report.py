@@ -25,6 +25,7 @@ from hasim.pilots.policy_store import available_policies, policies_dir, policy_f
 from hasim.studies.encounters.docs import encounters_markdown
 from hasim.studies.responsibility.claims import FIGURES
 from hasim.studies.responsibility.report import TABLE_FILE
+from hasim.studies.results_doc import pct
 from hasim.studies.scripted.docs import scripted_markdown
 from hasim.viz.htmlpage import Embedder, Section, kv_table, pre, render_page
 from hasim.viz.mdhtml import markdown_to_html
@@ -56,10 +57,6 @@ def _read_json(path: Path) -> dict[str, Any] | None:
     return doc
 
 
-def _pct(x: float | None) -> str:
-    return "n/a" if x is None else f"{100.0 * x:.1f}%"
-
-
 def _policies() -> str:
     head = (
         "<tr><th>level</th><th>horizon</th><th>validation LoS vs level-(k-1) (95%)</th>"
@@ -74,8 +71,8 @@ def _policies() -> str:
         prev, own = val.get("los_vs_prev", {}), val.get("los_vs_self", {})
         ci = prev.get("ci95") or [None, None]
         rows.append(
-            f"<tr><td>{level}</td><td>{h:g} nm</td><td>{_pct(prev.get('rate'))} "
-            f"[{_pct(ci[0])}, {_pct(ci[1])}]</td><td>{_pct(own.get('rate'))}</td>"
+            f"<tr><td>{level}</td><td>{h:g} nm</td><td>{pct(prev.get('rate'))} "
+            f"[{pct(ci[0])}, {pct(ci[1])}]</td><td>{pct(own.get('rate'))}</td>"
             f"<td>{val.get('encounters', 'n/a')}</td><td>{meta.get('seed')}</td>"
             f"<td>{meta.get('train_time_s', 'n/a')} s</td>"
             f"<td>{html.escape(str(meta.get('code_version', {}).get('git_describe')))}</td></tr>"

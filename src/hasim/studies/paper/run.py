@@ -4,7 +4,7 @@ Stages, each in its own subdirectory of the output directory (DESIGN 9, 11; issu
 
 1. ``encounters/``: the single-encounter study (paper Fig. 5;
    :mod:`hasim.studies.encounters.study`), 5000 encounters per horizon and pairing.
-2. ``scripted/``: the two scripted encounters in four cases (paper Figs. 6-17;
+2. ``scripted/``: the two scripted encounters (paper Figs. 6-17;
    :mod:`hasim.studies.scripted.study`), ten run directories (the paper's four cases and
    the dynamic pilot read literally).
 3. ``airspace/``: one crowded-airspace run (paper Fig. 1; 188 manned aircraft + 3 UAS,

@@ -4,7 +4,8 @@ Two manned aircraft, A (slot 0, the first-named pilot of a case) and B (slot 1),
 head-on along the x axis (A eastbound from x = -d/2, B westbound from x = +d/2), with
 destinations on their initial (3D, straight) tracks ``dest_past_nm`` = 30 nm past the
 midpoint, where the horizontal CPA of straight flight lies. Pilots' distance horizon
-10 nm; cases L1 vs L0, L2 vs L1, L1 vs L1 and dynamic (base 1, belief variant) vs L1.
+10 nm; cases L1 vs L0, L2 vs L1, L1 vs L1, dynamic (base 1, belief variant) vs L1 and
+the literal dynamic pilot (base 1) vs L1.
 
 * **Scenario 1** (paper: head-on, 21.3 nm and 1000 ft apart): both level at 300 kt, A at
   20000 ft, B above. The paper's LoS rule is strict ("less than 1000 ft"), and so is
