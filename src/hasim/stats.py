@@ -24,8 +24,9 @@ Every figure a study reports gets a 95% interval (DESIGN 7). The three estimator
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -62,6 +63,15 @@ class FigureStats:
     mean: float | None
     ci_low: float | None
     ci_high: float | None
+
+    def as_doc(self) -> dict[str, Any]:
+        """JSON-ready: ``{"n", "mean", "ci95_low", "ci95_high"}`` (what result files hold)."""
+        return {"n": self.n, "mean": self.mean, "ci95_low": self.ci_low, "ci95_high": self.ci_high}
+
+    @classmethod
+    def from_doc(cls, doc: Mapping[str, Any]) -> FigureStats:
+        """The statistics back from :meth:`as_doc`."""
+        return cls(doc["n"], doc["mean"], doc["ci95_low"], doc["ci95_high"])
 
 
 def mean_interval(values: Sequence[float] | np.ndarray) -> FigureStats:

@@ -17,14 +17,13 @@ written (:func:`hasim.cli.main.main`).
 
 from __future__ import annotations
 
-import json
 import tomllib
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from hasim.io import UserError
+from hasim.io import UserError, json_text
 from hasim.io.atomic import atomic_write_text
 from hasim.scenarios.schema import ScenarioConfig
 from hasim.scenarios.tomlw import dumps
@@ -86,7 +85,7 @@ def _finish(
     text = dumps(cfg.model_dump(mode="python", exclude_none=True), header="\n".join(header))
     if report_path is not None:
         _check_out(report_path, force=True)
-        _write(report_path, json.dumps(report, indent=2, allow_nan=False) + "\n")
+        _write(report_path, json_text(report))
     _write(out, text)
     for line in header:
         typer.echo(line)

@@ -8,8 +8,16 @@ traceback (DESIGN 11); every other exception is a bug and keeps its traceback.
 
 from __future__ import annotations
 
-__all__ = ["UserError"]
+import json
+from typing import Any
+
+__all__ = ["UserError", "json_text"]
 
 
 class UserError(Exception):
     """A mistake in the user's input; ``str(err)`` is a one-line, user-facing message."""
+
+
+def json_text(doc: Any) -> str:
+    """``doc`` as the JSON text of every result file: indent 2, no NaN, final newline."""
+    return json.dumps(doc, indent=2, allow_nan=False) + "\n"

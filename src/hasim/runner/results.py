@@ -20,7 +20,6 @@ from __future__ import annotations
 import csv
 import importlib
 import io
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +29,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from hasim.io import json_text
 from hasim.io.atomic import atomic_write_bytes
 from hasim.runner.runs import (
     META_PARAMS,
@@ -205,14 +205,11 @@ def to_json(groups: Sequence[GroupResult]) -> str:
             "n_runs": g.n_runs,
             "n_failed": g.n_failed,
             "n_pending": g.n_pending,
-            "figures": {
-                f: {"n": s.n, "mean": s.mean, "ci95_low": s.ci_low, "ci95_high": s.ci_high}
-                for f, s in g.figures.items()
-            },
+            "figures": {f: s.as_doc() for f, s in g.figures.items()},
         }
         for g in groups
     ]
-    return json.dumps(doc, indent=2, allow_nan=False) + "\n"
+    return json_text(doc)
 
 
 def _long_rows(groups: Sequence[GroupResult]) -> tuple[list[str], list[list[Any]]]:

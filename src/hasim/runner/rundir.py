@@ -10,7 +10,6 @@ failed run leaves nothing behind.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -19,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from hasim import __version__
-from hasim.io import UserError
+from hasim.io import UserError, json_text
 from hasim.io.atomic import atomic_dir
 from hasim.scenarios.loader import ScenarioError, apply_overrides, load_scenario
 from hasim.scenarios.schema import ScenarioConfig
@@ -41,7 +40,7 @@ TRAJECTORIES_FILE = "trajectories.parquet"
 
 def summary_json(summary: dict[str, Any]) -> str:
     """The summary as JSON text (what ``summary.json`` holds and ``--json`` prints)."""
-    return json.dumps(summary, indent=2, allow_nan=False) + "\n"
+    return json_text(summary)
 
 
 def _resolve(scenario: Path, seed: int | None, record_every_s: float | None) -> ScenarioConfig:
@@ -63,7 +62,7 @@ def _resolve(scenario: Path, seed: int | None, record_every_s: float | None) -> 
         raise ScenarioError(f"{scenario} with {flag}", exc.field, exc.problem) from None
 
 
-def check_out_dir(out: Path, force: bool, flag: str = "--out") -> None:
+def check_out_dir(out: Path, force: bool) -> None:
     """Refuse an output directory that cannot take a new run directory.
 
     Raises:
@@ -71,14 +70,14 @@ def check_out_dir(out: Path, force: bool, flag: str = "--out") -> None:
             nearest existing ancestor is not a writable directory.
     """
     if out.exists() and not out.is_dir():
-        raise UserError(f"{flag} {out}: exists and is not a directory")
+        raise UserError(f"--out {out}: exists and is not a directory")
     if out.is_dir() and any(out.iterdir()) and not force:
         raise UserError(
             f"--out {out}: directory exists and is not empty (use --force to overwrite)"
         )
     ancestor = next((p for p in (out.absolute(), *out.absolute().parents) if p.exists()), None)
     if ancestor is None or not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
-        raise UserError(f"{flag} {out}: cannot create or write it (check the parent directory)")
+        raise UserError(f"--out {out}: cannot create or write it (check the parent directory)")
 
 
 def run_scenario(

@@ -25,7 +25,6 @@ from __future__ import annotations
 import hashlib
 import importlib
 import json
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +33,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import pyarrow as pa
 
-from hasim.scenarios.loader import ScenarioError, format_loc, parse_scenario
+from hasim.scenarios.loader import ScenarioError, format_loc, parse_scenario, split_path
 from hasim.scenarios.schema import ScenarioConfig
 
 __all__ = [
@@ -83,7 +82,6 @@ RUN_KIND_TARGETS: dict[str, str] = {
 
 _ID_HEX = 20
 """Hex digits of the SHA-256 kept in a run id (80 bits: no collision in any real study)."""
-_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
 
 
 def canonical_json(obj: Any) -> str:
@@ -190,33 +188,19 @@ def get_run_kind(name: str) -> RunKind:
     return _KINDS[name]
 
 
-def _split(path: str) -> list[str | int]:
-    parts: list[str | int] = []
-    for chunk in path.split("."):
-        if chunk.isdigit():
-            parts.append(int(chunk))
-            continue
-        m = _PART.fullmatch(chunk)
-        if m is None:
-            raise ScenarioError("override", path, "not a dotted field path")
-        parts.append(m.group(1))
-        parts += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
-    return parts
-
-
 def normalize_path(path: str) -> str:
     """A field path in one spelling: ``aircraft.1.speed_kt`` -> ``aircraft[1].speed_kt``.
 
     Raises:
         ScenarioError: not a dotted field path.
     """
-    return format_loc(tuple(_split(path.strip())))
+    return format_loc(tuple(split_path(path.strip())))
 
 
 def get_path(data: Mapping[str, Any], path: str) -> Any:
     """The value at a dotted field path of a config dict (``None`` when absent)."""
     node: Any = data
-    for part in _split(path):
+    for part in split_path(path):
         if isinstance(part, int):
             if not isinstance(node, list) or not 0 <= part < len(node):
                 return None

@@ -29,6 +29,7 @@ __all__ = [
     "format_loc",
     "load_scenario",
     "parse_scenario",
+    "split_path",
     "validate_model",
 ]
 
@@ -194,7 +195,7 @@ def load_scenario(path: str | Path) -> ScenarioConfig:
 _PATH_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
 
 
-def _split_path(path: str) -> list[str | int]:
+def split_path(path: str) -> list[str | int]:
     """``aircraft[1].speed_kt`` or ``aircraft.1.speed_kt`` -> ``['aircraft', 1, 'speed_kt']``."""
     parts: list[str | int] = []
     for chunk in path.split("."):
@@ -210,7 +211,7 @@ def _split_path(path: str) -> list[str | int]:
 
 
 def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
-    parts = _split_path(path)
+    parts = split_path(path)
     node: Any = data
     model: type[BaseModel] | None = ScenarioConfig
     for k, part in enumerate(parts):

@@ -13,7 +13,6 @@ and writes, atomically and only when the run finished:
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -21,7 +20,13 @@ from typing import Any
 
 from hasim.io import UserError
 from hasim.io.atomic import atomic_dir
-from hasim.runner.rundir import check_out_dir
+from hasim.runner.rundir import (
+    CONFIG_FILE,
+    SUMMARY_FILE,
+    TRAJECTORIES_FILE,
+    check_out_dir,
+    summary_json,
+)
 from hasim.scenarios.tomlw import dumps, resolved_config_toml
 from hasim.studies.airspace.run import (
     AirspaceRunConfig,
@@ -82,17 +87,16 @@ def run_airspace(
             res = simulate_airspace(
                 cfg,
                 seed,
-                trajectory_path=tmp / "trajectories.parquet" if record else None,
+                trajectory_path=tmp / TRAJECTORIES_FILE if record else None,
                 snapshot_s=snapshot_s,
                 progress=progress,
                 expanded=exp,
             )
-            (tmp / "config.toml").write_text(resolved_config_toml(exp.scenario), "utf-8")
+            (tmp / CONFIG_FILE).write_text(resolved_config_toml(exp.scenario), "utf-8")
             head = f"Resolved hasim airspace run config; seed {seed} (docs/responsibility.md)."
             run_doc = cfg.model_dump(mode="json", exclude_none=True)
             (tmp / "airspace.toml").write_text(dumps(run_doc, header=head), "utf-8")
-            text = json.dumps(res.summary, indent=2, allow_nan=False) + "\n"
-            (tmp / "summary.json").write_text(text, "utf-8")
+            (tmp / SUMMARY_FILE).write_text(summary_json(res.summary), "utf-8")
             snap, b = res.snapshot, res.built
             assert snap is not None  # asked for with snapshot_s
             plot_airspace(

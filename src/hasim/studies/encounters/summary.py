@@ -26,6 +26,7 @@ import numpy as np
 import pyarrow as pa
 
 from hasim import __version__
+from hasim.io import json_text
 from hasim.io.atomic import atomic_write_bytes, atomic_write_text
 from hasim.runner.study import parquet_bytes
 from hasim.stats import bootstrap_mean_interval, paired_difference, wilson_interval
@@ -330,7 +331,7 @@ def encounters_table(res: EncounterStudyResult) -> pa.Table:
 
 def summary_text(summary: dict[str, Any]) -> str:
     """``summary.json``'s text (2-space indent, no NaN, trailing newline)."""
-    return json.dumps(summary, indent=2, allow_nan=False) + "\n"
+    return json_text(summary)
 
 
 def write_encounter_study(res: EncounterStudyResult, out: Path) -> dict[str, Path]:

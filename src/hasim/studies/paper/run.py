@@ -28,7 +28,6 @@ study where it stopped.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import sys
@@ -38,7 +37,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from hasim.io import UserError
+from hasim.io import UserError, json_text
 from hasim.io.atomic import atomic_write_text
 from hasim.studies.paper.report import REPORT_FILE, write_report
 
@@ -48,7 +47,7 @@ __all__ = [
     "STAGES",
     "PaperPlan",
     "PaperProgress",
-    "check_out_dir",
+    "check_paper_dir",
     "describe_stage",
     "paper_plan",
     "replay_targets",
@@ -159,7 +158,7 @@ class _SweepAdapter:
         self.progress.update(self.done, self.total, "runs")
 
 
-def check_out_dir(out: Path) -> None:
+def check_paper_dir(out: Path) -> None:
     """Refuse a file, or a non-empty directory that is not a ``hasim paper`` directory.
 
     Raises:
@@ -291,7 +290,7 @@ def describe_stage(name: str, info: dict[str, Any]) -> str:
 
 
 def _write_manifest(out: Path, manifest: dict[str, Any]) -> None:
-    atomic_write_text(out / MANIFEST_FILE, json.dumps(manifest, indent=2, allow_nan=False) + "\n")
+    atomic_write_text(out / MANIFEST_FILE, json_text(manifest))
 
 
 def run_paper(
@@ -313,7 +312,7 @@ def run_paper(
     from hasim.studies.airspace.run import trained_pilots_available
 
     root = Path(out)
-    check_out_dir(root)
+    check_paper_dir(root)
     if not all(trained_pilots_available(h) for h in plan.horizons_nm):
         raise UserError("the trained level-k policies are not available (hasim.pilots.registry)")
     progress = progress or _Quiet()

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from hasim.stats import FigureStats, mean_interval
+from hasim.studies.airspace.levels import Mode
 
 __all__ = [
     "CLAIMS",
@@ -48,7 +49,6 @@ __all__ = [
     "paired_differences",
     "paired_verdict",
     "resolver_label",
-    "stats_doc",
 ]
 
 RESOLVER_LABELS: dict[str, str] = {
@@ -66,7 +66,6 @@ def resolver_label(name: str) -> str:
     return RESOLVER_LABELS.get(name, name)
 
 
-Mode = Literal["manned", "shared", "uas"]
 FIGURES: dict[str, tuple[str, str, str]] = {
     "mean_deviation_nm_manned": (
         "Average trajectory deviation of manned aircraft",
@@ -246,16 +245,11 @@ def evaluate_claims(
                         "higher": hi,
                         "verdict": verdicts[-1],
                         "paired_verdict": pverdicts[-1],
-                        "paired": stats_doc(diff),
+                        "paired": diff.as_doc(),
                     }
                 )
             out.append(ClaimResult(claim, res, combine(verdicts), tuple(comps), combine(pverdicts)))
     return out
-
-
-def stats_doc(s: FigureStats) -> dict[str, Any]:
-    """The statistics as JSON-ready data (``n``, ``mean``, ``ci95_low``, ``ci95_high``)."""
-    return {"n": s.n, "mean": s.mean, "ci95_low": s.ci_low, "ci95_high": s.ci_high}
 
 
 def paired_differences(

@@ -11,13 +11,13 @@ paper's colours: manned responsible dark blue, shared blue, UAS responsible cyan
 
 from __future__ import annotations
 
-import json
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from hasim import __version__
+from hasim.io import json_text
 from hasim.io.atomic import atomic_write_text
 from hasim.runner.results import aggregate, load_results
 from hasim.stats import FigureStats
@@ -30,7 +30,6 @@ from hasim.studies.responsibility.claims import (
     evaluate_claims,
     paired_differences,
     resolver_label,
-    stats_doc,
 )
 from hasim.studies.results_doc import RESULTS_FILE, update_section
 from hasim.viz.encounter_plots import save_png
@@ -141,15 +140,7 @@ def claims_markdown(
             for m in (c.lower, *c.higher)
         )
         diffs = "; ".join(
-            f"{comp['higher']} - {c.lower}: "
-            + fmt_stats(
-                FigureStats(
-                    comp["paired"]["n"],
-                    comp["paired"]["mean"],
-                    comp["paired"]["ci95_low"],
-                    comp["paired"]["ci95_high"],
-                )
-            )
+            f"{comp['higher']} - {c.lower}: " + fmt_stats(FigureStats.from_doc(comp["paired"]))
             for comp in r.comparisons
         )
         lines.append(
@@ -200,7 +191,7 @@ def analyse_study(
                 "n_runs": g.n_runs,
                 "n_failed": g.n_failed,
                 "n_pending": g.n_pending,
-                "figures": {f: stats_doc(s) for f, s in stats[key].items()},
+                "figures": {f: s.as_doc() for f, s in stats[key].items()},
             }
         )
     claims = evaluate_claims(stats, resolvers, paired_differences(rows, resolvers))
@@ -225,7 +216,7 @@ def analyse_study(
         "table": TABLE_FILE,
         "notes": notes,
     }
-    atomic_write_text(root / SUMMARY_FILE, json.dumps(report, indent=2, allow_nan=False) + "\n")
+    atomic_write_text(root / SUMMARY_FILE, json_text(report))
     atomic_write_text(root / TABLE_FILE, claims_markdown(claims, stats, modes, resolvers, notes))
     return report, figures, claims
 
