@@ -5,7 +5,9 @@ responsibility, SAA1, the seeds given) with the shipped networks under the clear
 rule (shipped) and under hasim 0.1's destination rule, and prints per rule the means
 over the seeds of the manned aircraft's horizontal and vertical deviation and of the
 LoS events per run, then the paired per-seed differences (clearance minus destination)
-with their 95% Student-t intervals (docs/responsibility.md).
+with their 95% Student-t intervals, and the pilots' decide time per simulated hour
+and the simulated seconds per wall second of each rule, both rules measured in the
+same process under the same load (docs/responsibility.md).
 
 ::
 
@@ -15,6 +17,7 @@ with their 95% Student-t intervals (docs/responsibility.md).
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 from typing import Any
 
@@ -66,6 +69,12 @@ def main(argv: list[str] | None = None) -> int:
         d = mean_interval([x - y for x, y in zip(a, b, strict=True)])
         print(f"| {f} | {ma.mean:.4g} | {mb.mean:.4g} | {d.mean:+.4g} [{d.ci_low:+.4g}, "
               f"{d.ci_high:+.4g}] |")  # fmt: skip
+    print("\n| rule | decide s per simulated hour (median over seeds) | sim-s per wall-s |")
+    print("|---|---|---|")
+    for rule, runs in out.items():
+        per_h = [3600.0 * s["timings"]["decide_s"] / s["duration_s"] for s in runs]
+        speed = [s["timings"]["sim_s_per_wall_s"] for s in runs]
+        print(f"| {rule} | {statistics.median(per_h):.2f} | {statistics.median(speed):.0f} |")
     return 0
 
 
