@@ -19,7 +19,6 @@ Bad input prints one line and exits with code 2, writing nothing.
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -29,7 +28,7 @@ from rich.console import Console
 from hasim.cli.common import fail, step_progress
 from hasim.io import UserError
 from hasim.scenarios.loader import ScenarioError
-from hasim.studies.airspace.run import AirspaceRunConfig, parse_airspace_run
+from hasim.studies.airspace.run import AirspaceRunConfig, load_airspace_run
 from hasim.studies.airspace.rundir import run_airspace
 
 __all__ = ["airspace_command", "load_run_config", "register"]
@@ -38,27 +37,15 @@ __all__ = ["airspace_command", "load_run_config", "register"]
 def load_run_config(
     path: Path | None, overrides: dict[str, Any] | None = None
 ) -> AirspaceRunConfig:
-    """The run config of ``path`` (a TOML file; absent: defaults) with flag overrides.
+    """:func:`~hasim.studies.airspace.run.load_airspace_run` with the flags that were
+    given (None: not given); an invalid flag value is reported under the flag's name.
 
     Raises:
         ScenarioError: unreadable or invalid file, or an invalid override.
     """
-    data: dict[str, Any] = {}
-    src = "flags"
-    if path is not None:
-        src = str(path)
-        try:
-            data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ScenarioError(src, "", "file not found") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(src, "", f"cannot read: {exc}") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(src, "", f"not valid TOML: {exc}") from None
     given = {k: v for k, v in (overrides or {}).items() if v is not None}
-    data.update(given)
     try:
-        return parse_airspace_run(data, src)
+        return load_airspace_run(path, given)
     except ScenarioError as exc:
         key = exc.field.split(".")[0].split("[")[0]
         if key in given:

@@ -29,6 +29,7 @@ __all__ = [
     "format_loc",
     "load_scenario",
     "parse_scenario",
+    "read_toml",
     "split_path",
     "validate_model",
 ]
@@ -157,6 +158,32 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>") -> Scena
     return validate_model(ScenarioConfig, data, source)
 
 
+def read_toml(path: str | Path, what: str = "a TOML file") -> dict[str, Any]:
+    """The tables of the TOML file ``path`` (``what`` names it in errors).
+
+    Raises:
+        ScenarioError: ``<path>: <problem>``: missing, a directory, unreadable, not
+            UTF-8, or not valid TOML.
+    """
+    src = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(src, "", "file not found") from None
+    except IsADirectoryError:
+        raise ScenarioError(src, "", f"is a directory, not {what}") from None
+    except OSError as exc:
+        raise ScenarioError(src, "", f"cannot read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(src, "", f"not UTF-8 text (byte {exc.start})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(src, "", f"not valid TOML: {exc}") from None
+
+
 def load_scenario(path: str | Path) -> ScenarioConfig:
     """Read and validate a TOML scenario file.
 
@@ -168,22 +195,7 @@ def load_scenario(path: str | Path) -> ScenarioConfig:
     """
     p = Path(path)
     src = str(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise ScenarioError(src, "", "file not found") from None
-    except IsADirectoryError:
-        raise ScenarioError(src, "", "is a directory, not a scenario file") from None
-    except OSError as exc:
-        raise ScenarioError(src, "", f"cannot read: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(src, "", f"not UTF-8 text (byte {exc.start})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(src, "", f"not valid TOML: {exc}") from None
+    data = read_toml(p, "a scenario file")
     if not data:
         raise ScenarioError(
             src, "", "empty scenario (needs a [sim] table and [[aircraft]] entries)"

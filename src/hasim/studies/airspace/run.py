@@ -36,7 +36,7 @@ from hasim import __version__
 from hasim.dynamics.state import AircraftState
 from hasim.scenarios.airspace_config import AirspaceParams
 from hasim.scenarios.fields import ResolverName
-from hasim.scenarios.loader import parse_scenario, validate_model
+from hasim.scenarios.loader import parse_scenario, read_toml, validate_model
 from hasim.scenarios.schema import ScenarioConfig
 from hasim.studies.airspace.levels import LevelMix, Mode, apply_mode, assign_levels
 from hasim.types import BoolArray, FloatArray, Int8Array
@@ -52,6 +52,7 @@ __all__ = [
     "Snapshot",
     "auto_duration_s",
     "expand",
+    "load_airspace_run",
     "parse_airspace_run",
     "simulate_airspace",
     "trained_pilots_available",
@@ -96,6 +97,20 @@ def parse_airspace_run(data: Mapping[str, Any], source: str = "<airspace>") -> A
         ScenarioError: ``<source>: <field>: <problem>`` for the first problem.
     """
     return validate_model(AirspaceRunConfig, data, source)
+
+
+def load_airspace_run(
+    path: Path | None, overrides: Mapping[str, Any] | None = None
+) -> AirspaceRunConfig:
+    """The run config of the TOML file ``path`` (None: the defaults), with the fields of
+    ``overrides`` replacing the file's.
+
+    Raises:
+        ScenarioError: an unreadable or invalid file, or an invalid override.
+    """
+    data = {} if path is None else read_toml(path, "an airspace run config")
+    data.update(overrides or {})
+    return parse_airspace_run(data, "flags" if path is None else str(path))
 
 
 def trained_pilots_available(horizon_nm: float = 10.0) -> bool:
