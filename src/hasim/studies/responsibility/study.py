@@ -188,7 +188,8 @@ def run_responsibility_study(
     """{manned, shared, uas} x resolvers x seeds through the study runner, then the report.
 
     Resumable: a rerun into ``out_dir`` skips complete runs (``hasim.runner.study``).
-    After the runs: the four figures (:data:`FIGURES`), ``summary.json`` and
+    After the runs: the four figures
+    (:data:`~hasim.studies.responsibility.claims.FIGURES`), ``summary.json`` and
     ``responsibility_table.md`` (:func:`analyse_study`), written atomically.
 
     Args:
