@@ -40,7 +40,7 @@ class FieldError(ValueError):
 def known_resolver_names() -> tuple[str, ...]:
     """Resolver names accepted by ``[saa] resolver`` (:data:`hasim.saa.registry.KNOWN_RESOLVERS`).
 
-    Imported lazily: the schema module itself stays free of the engine.
+    Imported lazily: the config models stay free of the engine.
     """
     from hasim.saa.registry import KNOWN_RESOLVERS
 
