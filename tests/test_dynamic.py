@@ -26,6 +26,7 @@ from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan
 from hasim.pilots.actions import DOWN, LEFT, RIGHT, STRAIGHT, UP
 from hasim.pilots.base import DecisionContext, PilotSet
 from hasim.pilots.dynamic import (
+    BEST_REPLY,
     CAPPED_REPLY,
     CAUTIOUS_PRIOR,
     CONSISTENT_REPLY,
@@ -201,6 +202,39 @@ def test_belief_plays_the_consistent_reply(
     np.testing.assert_allclose(dyn.belief[0, 0], belief, rtol=0, atol=1e-15)
     assert dyn.current_level[0, 0] == plays
     assert a1[0, 0] == {1: RIGHT, 2: UP}[plays]
+
+
+@pytest.mark.parametrize(
+    ("base", "intruder_did", "plays", "action"),
+    [
+        (2, UP, 3, LEFT),  # evidence of level 2: the best response is level 3
+        (2, RIGHT, 2, UP),  # evidence of level 1: level 2, as with the consistent reply
+        (1, STRAIGHT, 1, RIGHT),  # evidence of level 0: level 1
+    ],
+)
+def test_best_reply_plays_level_3_against_a_level_2_intruder(
+    base: int, intruder_did: int, plays: int, action: int
+) -> None:
+    """reply="best": m + 1 at every level, with a (stand-in) level-3 policy turning left."""
+    np.testing.assert_array_equal(BEST_REPLY, [1, 2, 3])
+    dyn = DynamicLevelK(base, [*rules(), RulePolicy(3, LEFT)], PARAMS, reply="best")
+    st, plan = two(True)
+    dyn.reset(st)
+    a0 = dyn.decide(ctx(st, plan, [STRAIGHT, STRAIGHT]))
+    assert dyn.current_level[0, 0] == 1 and a0[0, 0] == RIGHT  # the prior's reply: 1
+    a1 = dyn.decide(ctx(st, plan, [int(a0[0, 0]), intruder_did]))
+    assert dyn.current_level[0, 0] == plays and a1[0, 0] == action
+
+
+def test_level_3_policy_is_only_flown_by_the_best_reply() -> None:
+    """The default reply never plays (nor calls) a level-3 policy it is given."""
+    l3 = RulePolicy(3, LEFT)
+    dyn = DynamicLevelK(2, [*rules(), l3], PARAMS)
+    st, plan = two(True)
+    dyn.reset(st)
+    a0 = dyn.decide(ctx(st, plan, [STRAIGHT, STRAIGHT]))
+    dyn.decide(ctx(st, plan, [int(a0[0, 0]), UP]))
+    assert dyn.current_level[0, 0] == 1 and l3.calls == []
 
 
 def test_belief_holds_the_level_while_anybody_is_within_the_horizon() -> None:
@@ -536,6 +570,12 @@ def test_bad_arguments() -> None:
         DynamicLevelK(1, rules(), variant="eager")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="level 0, 1 and 2"):
         DynamicLevelK(1, rules()[:2])
+    with pytest.raises(ValueError, match="level 0, 1 and 2"):
+        DynamicLevelK(1, {**dict(enumerate(rules())), 4: RulePolicy(4, LEFT)})
+    with pytest.raises(ValueError, match="plays level 3"):
+        DynamicLevelK(2, rules(), reply="best")
+    with pytest.raises(ValueError, match="for level 3 has level 2"):
+        DynamicLevelK(2, [*rules(), RulePolicy(2, LEFT)], reply="best")
     with pytest.raises(ValueError, match="has level 2"):
         DynamicLevelK(1, {0: rules()[0], 1: rules()[2], 2: rules()[2]})
     with pytest.raises(ValueError, match="prior"):

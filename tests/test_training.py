@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
 from pathlib import Path
 
@@ -335,7 +336,9 @@ def _cli() -> typer.Typer:
         ["train"],
         ["train", "--level", "1"],
         ["train", "--all", "--level", "1", "--horizon-nm", "10"],
-        ["train", "--level", "3", "--horizon-nm", "10", "--out", "x"],
+        ["train", "--level", "4", "--horizon-nm", "10", "--out", "x"],
+        ["train", "--level", "0", "--horizon-nm", "10", "--out", "x"],
+        ["train", "--level", "3", "--horizon-nm", "10"],  # not shipped: needs --out
         ["train", "--level", "1", "--horizon-nm", "-5", "--out", "x"],
         ["train", "--level", "1", "--horizon-nm", "10", "--episodes", "5"],  # needs --out
         ["train", "--level", "1", "--horizon-nm", "6"],  # not shipped: needs --out
@@ -344,6 +347,21 @@ def _cli() -> typer.Typer:
 def test_cli_bad_input_is_a_user_error(args: list[str]) -> None:
     res = CliRunner().invoke(_cli(), args)
     assert isinstance(res.exception, UserError), res.output
+
+
+def test_cli_trains_level_3_against_the_level_2_policy(tmp_path: Path) -> None:
+    """Level 3 (not shipped) trains against the level-2 policy of --out, else the shipped one."""
+    out = tmp_path / "pol"
+    args = ["train", "--level", "3", "--horizon-nm", "10", "--episodes", "6", "--rounds", "1"]
+    res = CliRunner().invoke(_cli(), [*args, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    pol = load_policy_file(out / "level3_h10nm.npz", 3, 10.0)
+    shipped_l2 = load_policy_file(policies_dir() / "level2_h10nm.npz", 2, 10.0)
+    assert pol.level == 3 and pol.meta["opponent"]["level"] == 2
+    sha = hashlib.sha256(shipped_l2.q.mlp.params.tobytes()).hexdigest()
+    assert pol.meta["opponent"]["sha256"] == sha
+    with pytest.raises(ValueError, match="level 3"):
+        load_policy_file(out / "level3_h10nm.npz", 2, 10.0)
 
 
 def test_cli_trains_one_policy_and_evaluates_needs_files(tmp_path: Path) -> None:

@@ -1,8 +1,9 @@
 """``hasim train``: train level-k policies, or evaluate them (DESIGN 6, 11; docs/pilots.md).
 
 * ``hasim train --level K --horizon-nm D [--seed S] [--episodes N] [--rounds R] --out DIR``
-  trains one policy (level 2 plays against the level-1 policy of ``DIR``, else the
-  shipped one) and writes ``DIR/level{K}_h{D}nm.npz`` and its ``.json`` sidecar.
+  trains one policy (level k > 1 plays against the level-(k-1) policy of ``DIR``, else
+  the shipped one; level 3, the best response to level 2, is trainable but not
+  shipped) and writes ``DIR/level{K}_h{D}nm.npz`` and its ``.json`` sidecar.
 * ``hasim train --all`` trains the six (levels 1, 2 x 5, 7.5, 10 nm; level 2 against
   the freshly trained level 1 of its horizon).
 * ``--out`` defaults to the package's ``hasim/pilots/policies`` directory, which
@@ -161,7 +162,9 @@ def _curves(out: Path | None, png: Path, console: Console) -> None:
 
 
 def train_command(
-    level: Annotated[int | None, typer.Option("--level", help="Level to train (1 or 2).")] = None,
+    level: Annotated[
+        int | None, typer.Option("--level", help="Level to train (1, 2 or 3).")
+    ] = None,
     horizon_nm: Annotated[
         float | None, typer.Option("--horizon-nm", help="Distance horizon, nm.")
     ] = None,
@@ -190,7 +193,7 @@ def train_command(
     ] = None,
 ) -> None:
     """Train level-k policies by NFQ (writes .npz + .json sidecars), or --evaluate them."""
-    from hasim.pilots.policy_store import SHIPPED_HORIZONS_NM, SHIPPED_LEVELS
+    from hasim.pilots.policy_store import SHIPPED_HORIZONS_NM, SHIPPED_LEVELS, TRAINABLE_LEVELS
     from hasim.pilots.training.blas import limit_blas_threads
     from hasim.pilots.training.jobs import shipped_config, train_all, train_and_save
 
@@ -211,11 +214,15 @@ def train_command(
         raise UserError("give either --all or both --level and --horizon-nm")
     if not all_ and (level is None or horizon_nm is None):
         raise UserError("--level and --horizon-nm go together")
-    if level is not None and level not in SHIPPED_LEVELS:
-        raise UserError(f"--level {level}: must be 1 or 2")
+    if level is not None and level not in TRAINABLE_LEVELS:
+        raise UserError(f"--level {level}: must be 1, 2 or 3")
     if horizon_nm is not None and not horizon_nm > 0:
         raise UserError(f"--horizon-nm {horizon_nm}: must be > 0")
-    shipped = not overrides and (horizon_nm is None or horizon_nm in SHIPPED_HORIZONS_NM)
+    shipped = (
+        not overrides
+        and (horizon_nm is None or horizon_nm in SHIPPED_HORIZONS_NM)
+        and (level is None or level in SHIPPED_LEVELS)
+    )
     if out is None:
         if not shipped:
             raise UserError("--out is required unless regenerating a shipped policy")

@@ -2,8 +2,9 @@
 
 A dynamic pilot of base level ``b`` (1 or 2) flies the level-``b`` policy until it
 detects a trajectory conflict (intruder status 1, :mod:`hasim.pilots.observation`);
-then it plays the level its reasoning about the intruder gives. Levels are capped at 2
-(paper III-A). Three variants:
+then it plays the level its reasoning about the intruder gives. Intruders are of level
+0, 1 or 2 (the population of paper IV-B); a reply may be level 3 when a level-3 policy
+is given (reply ``"best"``). Three variants:
 
 ``"belief"`` (default)
     Each pilot keeps a belief over its attended intruder's level in {0, 1, 2}. A new
@@ -22,7 +23,10 @@ then it plays the level its reasoning about the intruder gives. Levels are cappe
     m + 1, the best response the hierarchy defines, below the top; against a
     top-level intruder (m = 2), level 1, the level that intruder's own model expects,
     so that both pilots' assumptions hold (a level-2 pilot is the best response to a
-    level-1 one). Ties: the base level when it is the reply to one of the tied
+    level-1 one). Reply ``"best"`` (:data:`BEST_REPLY`) plays m + 1 everywhere, level
+    3 against a level-2 intruder, with a trained level-3 policy (tried and measured
+    worse with the NFQ level 3 of ``benchmarks/level3_trial.py``: docs/pilots.md).
+    Ties: the base level when it is the reply to one of the tied
     levels, else the reply to the highest tied level (:func:`best_response_level`).
     The level is *held* while anybody is within the distance horizon
     (``Observation.traffic``) and goes back to ``b`` once nobody is: switching back
@@ -75,12 +79,14 @@ if TYPE_CHECKING:
     from hasim.pilots.base import PilotPolicy
 
 __all__ = [
+    "BEST_REPLY",
     "CAPPED_REPLY",
     "CAUTIOUS_PRIOR",
     "CONSISTENT_REPLY",
     "DEFAULT_INCREMENT",
     "MAX_LEVEL",
     "REPLIES",
+    "REPLY_LEVEL_MAX",
     "UNIFORM_PRIOR",
     "VARIANTS",
     "DynamicLevelK",
@@ -94,16 +100,25 @@ __all__ = [
 Variant = Literal["belief", "capped", "literal"]
 VARIANTS: tuple[str, ...] = get_args(Variant)
 """The dynamic variants (module docstring); ``"belief"`` is the default."""
-Reply = Literal["consistent", "capped"]
+Reply = Literal["consistent", "capped", "best"]
 MAX_LEVEL: int = 2
-"""Levels are capped at 2 (paper III-A)."""
+"""The highest level of an intruder (and of a base level): the belief is over 0..2."""
 N_LEVELS: int = MAX_LEVEL + 1
 CONSISTENT_REPLY: IntArray = np.array([1, 2, 1], dtype=np.int64)
 """Level played against an intruder of level m (indexed by m): m + 1 below the top,
 and 1 against a top-level intruder (the level its own model expects)."""
 CAPPED_REPLY: IntArray = np.minimum(np.arange(N_LEVELS) + 1, MAX_LEVEL).astype(np.int64)
 """The 0.1 rule: ``min(m + 1, 2)``, indexed by m."""
-REPLIES: dict[str, IntArray] = {"consistent": CONSISTENT_REPLY, "capped": CAPPED_REPLY}
+BEST_REPLY: IntArray = (np.arange(N_LEVELS) + 1).astype(np.int64)
+"""Best response at every level, ``m + 1``: level 3 against a level-2 intruder (needs a
+trained level-3 policy, the best response to level 2)."""
+REPLY_LEVEL_MAX: int = MAX_LEVEL + 1
+"""The highest level a dynamic pilot can play (a reply, never a base level)."""
+REPLIES: dict[str, IntArray] = {
+    "consistent": CONSISTENT_REPLY,
+    "capped": CAPPED_REPLY,
+    "best": BEST_REPLY,
+}
 """Reply tables by name."""
 CAUTIOUS_PRIOR: tuple[float, float, float] = (0.5, 0.25, 0.25)
 """Prior of the belief variant over a new intruder's level (0, 1, 2): most mass on 0."""
@@ -160,16 +175,17 @@ class DynamicLevelK:
 
     Args:
         base_level: level flown without a conflict, 1 or 2.
-        policies: the level-0, 1 and 2 policies of one distance horizon, as a
-            sequence indexed by level or a mapping level -> policy.
+        policies: the level-0, 1 and 2 policies of one distance horizon (and the
+            level-3 one for reply ``"best"``), as a sequence indexed by level or a
+            mapping level -> policy.
         obs_params: observation parameters (default: the level-1 policy's
             ``obs_params`` if it has one, else :class:`ObservationParams`).
         variant: ``"belief"`` (default), ``"capped"`` or ``"literal"`` (module docstring).
         increment: belief mass added to each matching level before renormalising.
         prior: initial belief over a new intruder's level (0, 1, 2); normalised
             (default: the variant's, :data:`CAUTIOUS_PRIOR` for ``"belief"``).
-        reply: the reply table of the belief (``"consistent"`` or ``"capped"``;
-            default: the variant's).
+        reply: the reply table of the belief (``"consistent"``, ``"capped"`` or
+            ``"best"``; default: the variant's).
         hold: keep a conflict's level while anybody is within the horizon (default:
             the variant's, on for ``"belief"``).
         name: policy name (default ``"dynamic"``).
@@ -209,9 +225,10 @@ class DynamicLevelK:
         if not (math.isfinite(increment) and increment > 0):
             raise ValueError(f"dynamic pilot: increment must be > 0, got {increment!r}")
         pol = dict(policies) if isinstance(policies, Mapping) else dict(enumerate(policies))
-        if sorted(pol) != list(range(N_LEVELS)):
+        if sorted(pol) not in (list(range(N_LEVELS)), list(range(REPLY_LEVEL_MAX + 1))):
             raise ValueError(
-                f"dynamic pilot: need the level 0, 1 and 2 policies, got {sorted(pol)}"
+                "dynamic pilot: need the level 0, 1 and 2 policies (and optionally level 3), "
+                f"got {sorted(pol)}"
             )
         for k, p in pol.items():
             if getattr(p, "level", k) != k:
@@ -230,15 +247,23 @@ class DynamicLevelK:
         self.prior: FloatArray = pr / pr.sum()
         self.reply: Reply = reply
         self.reply_table: IntArray = REPLIES[reply]
+        if variant != "literal" and int(self.reply_table.max()) not in pol:
+            raise ValueError(
+                f"dynamic pilot: reply {reply!r} plays level {int(self.reply_table.max())}; "
+                "give that level's policy"
+            )
         self.hold = d_hold if hold is None else bool(hold)
-        self.policies: tuple[LevelActor, ...] = tuple(pol[k] for k in range(N_LEVELS))
+        self.policies: tuple[LevelActor, ...] = tuple(pol[k] for k in sorted(pol))
         if obs_params is None:
             own = getattr(self.policies[1], "obs_params", None)
             obs_params = own if isinstance(own, ObservationParams) else ObservationParams()
         self.obs_params = obs_params
         up = min(self.base_level + 1, MAX_LEVEL)
         literal = variant == "literal"
-        self._needed = tuple(sorted({self.base_level, up})) if literal else (0, 1, 2)
+        played = {int(k) for k in self.reply_table}
+        self._needed = (
+            tuple(sorted({self.base_level, up})) if literal else tuple(sorted({0, 1, 2} | played))
+        )
         self.current_level: Int8Array = np.zeros((0, 0), np.int8)
         self.belief: FloatArray = np.zeros((0, 0, N_LEVELS))
         self.belief_about: IntArray = np.zeros((0, 0), np.int64)

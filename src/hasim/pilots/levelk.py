@@ -213,8 +213,8 @@ class LevelKPolicy:
         goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD,
         nav_rule: NavRule | bool = "off",
     ) -> None:
-        if level not in (1, 2):
-            raise ValueError(f"level-k: a learned policy has level 1 or 2, got {level}")
+        if level not in (1, 2, 3):
+            raise ValueError(f"level-k: a learned policy has level 1, 2 or 3, got {level}")
         if encoding not in ("sign", "continuous"):
             raise ValueError(f"level-k: unknown encoding mode {encoding!r}")
         if not (math.isfinite(temperature) and temperature >= 0.0):

@@ -36,6 +36,7 @@ __all__ = [
     "POLICY_FORMAT",
     "SHIPPED_HORIZONS_NM",
     "SHIPPED_LEVELS",
+    "TRAINABLE_LEVELS",
     "available_policies",
     "level_policy",
     "load_policy",
@@ -49,6 +50,9 @@ POLICY_FORMAT: str = "hasim-levelk/1"
 """Tag of a level-k policy sidecar (``meta["policy_format"]``)."""
 SHIPPED_LEVELS: tuple[int, ...] = (1, 2)
 """Levels with a shipped policy."""
+TRAINABLE_LEVELS: tuple[int, ...] = (1, 2, 3)
+"""Levels ``hasim train`` makes: level 3 (the best response to level 2) is not shipped
+(docs/pilots.md, "Level 3: tried, not shipped")."""
 SHIPPED_HORIZONS_NM: tuple[float, ...] = (5.0, 7.5, 10.0)
 """Distance horizons with a shipped policy, nm (paper IV-A)."""
 _NAME = re.compile(r"^level(?P<level>\d)_h(?P<h>\d+(?:p\d+)?)nm\.npz$")

@@ -142,19 +142,21 @@ def train_and_save(
 ) -> Path:
     """Train ``config`` and write ``out_dir/level{k}_h{d}nm.npz`` (+ ``.json``) atomically.
 
-    Level 2 without an ``opponent`` plays against the level-1 policy of the same
-    horizon in ``out_dir`` if there is one, else the shipped one.
+    Level k > 1 without an ``opponent`` plays against the level-(k-1) policy of the
+    same horizon in ``out_dir`` if there is one, else the shipped one (level 3: the
+    shipped level 2).
     """
     out = Path(out_dir)
     if opponent is None:
         if config.level == 1:
             opponent = Level0Policy(obs_params_for(config.horizon_nm))
         else:
-            own = out / policy_filename(1, config.horizon_nm)
+            prev = config.level - 1
+            own = out / policy_filename(prev, config.horizon_nm)
             opponent = (
-                load_policy_file(own, 1, config.horizon_nm)
+                load_policy_file(own, prev, config.horizon_nm)
                 if own.is_file()
-                else load_policy(1, config.horizon_nm)
+                else load_policy(prev, config.horizon_nm)
             )
     task = f"L{config.level} {config.horizon_nm:g} nm"
     cb = None if progress is None else functools.partial(progress, task)

@@ -87,7 +87,7 @@ class TrainingConfig:
     docs/pilots.md, "Training").
 
     Attributes:
-        level: level trained (1 or 2).
+        level: level trained (1, 2 or 3; level 3 is the best response to level 2).
         horizon_nm: distance horizon of trainee and opponents, nm.
         seed: training seed.
         encoding: network input mode ("sign" or "continuous").
@@ -175,8 +175,8 @@ class TrainingConfig:
     encounters: EncounterParams = field(default_factory=EncounterParams)
 
     def __post_init__(self) -> None:
-        if self.level not in (1, 2):
-            raise ValueError(f"train: level must be 1 or 2, got {self.level}")
+        if self.level not in (1, 2, 3):
+            raise ValueError(f"train: level must be 1, 2 or 3, got {self.level}")
         if self.rounds < 1 or self.episodes_per_round < 1 or self.iterations_per_round < 1:
             raise ValueError("train: rounds, episodes_per_round, iterations_per_round >= 1")
         if not 0.0 <= self.p_multi <= 1.0:
@@ -322,7 +322,7 @@ def train_level(
 
     Args:
         config: the training run.
-        opponent: the level-(k-1) pilot; default level-0 for level 1 (required for 2).
+        opponent: the level-(k-1) pilot; default level-0 for level 1 (required above).
         evaluator: scores a policy after each round (default: :func:`default_evaluator`).
         callback: called with each round's :class:`RoundStats`.
 
@@ -333,7 +333,9 @@ def train_level(
     obs_params = obs_params_for(config.horizon_nm)
     if opponent is None:
         if config.level != 1:
-            raise ValueError("train: level 2 needs its frozen level-1 opponent")
+            raise ValueError(
+                f"train: level {config.level} needs its frozen level-{config.level - 1} opponent"
+            )
         opponent = Level0Policy(obs_params)
     if evaluator is None:
         evaluator = default_evaluator(config, opponent)
