@@ -11,6 +11,11 @@ FL100-FL450, TAS 150-550 kt, random headings, level flight), written to a CSV an
 * BlueSky 1.1.1 in its own venv: bench_sim.py with TRAFFIC_CSV, CSTATEBASED + MVP, NOCEIL=1
   (its own 10 s warm-up; start-up excluded from its figure), median of ``--bluesky-reps``.
 
+``--kernels compiled numpy`` (the default when numba is installed) times hasim's compiled
+and reference kernel paths side by side (:mod:`hasim.saa.compiled`); the first is the
+headline figure, the others are printed below it with the speed-up and whether their LoS
+counts agree.
+
 Prints per N both figures in simulated seconds per wall second, their ratio, hasim's time
 split, and a line against the issue's aims (>= 10x BlueSky at 191, >= 100x at 2000, real
 time or better at 20000, cost close to linear in N).
@@ -48,6 +53,7 @@ from hasim.geometry.frames import latlon_to_local
 from hasim.pilots.base import PilotSet
 from hasim.pilots.registry import get_pilot
 from hasim.saa.base import SaaParams
+from hasim.saa.compiled import kernels_available
 from hasim.sim.engine import SimResult, simulate
 from hasim.sim.params import SimParams
 from hasim.units import deg_to_rad, ft_to_m, kt_to_mps, nm_to_m
@@ -112,10 +118,16 @@ def build_hasim_inputs(traffic: Traffic) -> tuple[AircraftState, FlightPlan]:
     return state, plan
 
 
-def sim_params(span_s: float) -> SimParams:
+def sim_params(span_s: float, kernels: str = "numpy") -> SimParams:
     """MVP on every aircraft, BlueSky's CD zone and look-ahead, dt = 1 s."""
     saa = SaaParams(resolver="mvp", lookahead_s=300.0, r_h_m=nm_to_m(5.0), r_v_m=ft_to_m(1000.0))
-    return SimParams(duration_s=span_s, dt_s=1.0, saa_equipped="all", saa=saa)
+    return SimParams(
+        duration_s=span_s,
+        dt_s=1.0,
+        saa_equipped="all",
+        saa=saa,
+        kernels=kernels,  # type: ignore[arg-type]  # "numpy" or "compiled" (argparse choices)
+    )
 
 
 class HasimBench:
@@ -125,16 +137,23 @@ class HasimBench:
     """
 
     def __init__(
-        self, traffic: Traffic, span_s: float, seed: int, warmup_s: float = WARMUP_S
+        self,
+        traffic: Traffic,
+        span_s: float,
+        seed: int,
+        warmup_s: float = WARMUP_S,
+        kernels: str = "numpy",
     ) -> None:
         state, plan = build_hasim_inputs(traffic)
         self.plan = plan
         self.pilots = PilotSet((get_pilot("level0"),), np.zeros((1, traffic.n), dtype=np.int64))
         self.seed = seed
         self.span_s = span_s
-        self.params = sim_params(span_s)
-        t0 = time.perf_counter()
-        warm = simulate(state, plan, sim_params(warmup_s), self.pilots, np.random.default_rng(seed))
+        self.kernels = kernels
+        self.params = sim_params(span_s, kernels)
+        t0 = time.perf_counter()  # the warm-up includes the kernels' first call (or compile)
+        warm_params = sim_params(warmup_s, kernels)
+        warm = simulate(state, plan, warm_params, self.pilots, np.random.default_rng(seed))
         self.warmup_wall_s = time.perf_counter() - t0
         self.warm_state = warm.final_state
         self.rates: list[float] = []
@@ -211,6 +230,14 @@ def _parse() -> argparse.Namespace:
     )
     p.add_argument("--scale-ref-n", type=int, default=191)
     p.add_argument("--traffic-dir", type=Path, default=None, help="keep the traffic CSVs here")
+    p.add_argument(
+        "--kernels",
+        nargs="+",
+        choices=("compiled", "numpy"),
+        default=["compiled", "numpy"] if kernels_available() else ["numpy"],
+        help="hasim kernel paths, timed side by side; the first one is the headline "
+        "figure (default: compiled numpy when numba is installed, else numpy)",
+    )
     return p.parse_args()
 
 
@@ -251,12 +278,14 @@ def _bench_one(args: argparse.Namespace, n: int, span: float, traffic_dir: Path)
         f"{args.seed}; load avg {load} on {os.cpu_count()} CPUs; traffic {csv_path}",
         flush=True,
     )
-    hs = HasimBench(traffic, span, args.seed, args.warmup_s)
+    benches = [HasimBench(traffic, span, args.seed, args.warmup_s, k) for k in args.kernels]
+    hs = benches[0]
     bs_runs: list[BlueSkyRun] = []
     bs_reps = 0 if args.no_bluesky else args.bluesky_reps
-    for k in range(max(args.reps, bs_reps)):  # interleaved: both see the same machine load
+    for k in range(max(args.reps, bs_reps)):  # interleaved: all see the same machine load
         if k < args.reps:
-            hs.rep()
+            for b in benches:
+                b.rep()
         if k < bs_reps and all(r.ok for r in bs_runs):  # a timeout would only repeat
             bs_runs.append(
                 run_bluesky(
@@ -273,15 +302,27 @@ def _bench_one(args: argparse.Namespace, n: int, span: float, traffic_dir: Path)
     walls = ", ".join(f"{w:.2f}" for w in hs.walls_s)
     cpu_rate = span / median(hs.cpu_s)
     print(
-        f"hasim   : {_fmt_rate(h_rate)} sim-s/wall-s (median of {args.reps}; best "
-        f"{_fmt_rate(max(hs.rates))}; walls {walls} s; per CPU-s {_fmt_rate(cpu_rate)}; "
-        f"warm-up {hs.warmup_wall_s:.2f} s; LoS events {hs.los_events})"
+        f"hasim   : {_fmt_rate(h_rate)} sim-s/wall-s (kernels {hs.kernels}; median of "
+        f"{args.reps}; best {_fmt_rate(max(hs.rates))}; walls {walls} s; per CPU-s "
+        f"{_fmt_rate(cpu_rate)}; warm-up {hs.warmup_wall_s:.2f} s; LoS events {hs.los_events})"
     )
-    split = {k: median([t[k] for t in hs.timings_s]) for k in hs.timings_s[0]}
-    total = sum(split.values())
-    if total > 0:
-        parts = (f"{k} {v:.3f} s ({100 * v / total:.0f}%)" for k, v in split.items())
-        print("  split : " + ", ".join(parts) + f"  (median run, {span / total:.3g} steps/s)")
+    for b in benches[1:]:
+        rate = median(b.rates)
+        same = "same" if b.los_events == hs.los_events else "DIFFERENT"
+        print(
+            f"  {b.kernels:<6}: {_fmt_rate(rate)} sim-s/wall-s (median of {args.reps}; "
+            f"{hs.kernels} is {h_rate / rate:.2f}x; LoS events {b.los_events}, {same}; "
+            f"warm-up {b.warmup_wall_s:.2f} s)"
+        )
+    for b in benches:
+        split = {k: median([t[k] for t in b.timings_s]) for k in b.timings_s[0]}
+        total = sum(split.values())
+        if total > 0:
+            parts = (f"{k} {v:.3f} s ({100 * v / total:.0f}%)" for k, v in split.items())
+            print(
+                f"  split : {b.kernels}: " + ", ".join(parts) + f"  (median run, "
+                f"{span / total:.3g} steps/s)"
+            )
     b_rate, bs_bound = math.nan, math.nan
     oks = [r for r in bs_runs if r.ok]
     if oks:

@@ -45,7 +45,14 @@ from hasim.saa.base import Resolver, SaaParams, _norm, from_sphere_space, to_sph
 from hasim.saa.envelope import Envelope, feasible_command
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["detect", "select_earliest", "sense_and_avoid", "update_latch"]
+__all__ = [
+    "detect",
+    "resolve_chosen",
+    "select_earliest",
+    "sense_and_avoid",
+    "sense_and_avoid_compiled",
+    "update_latch",
+]
 
 
 def detect(
@@ -191,12 +198,8 @@ def sense_and_avoid(
         active; latched_new (W, N) int64; n_conflicts (W,) int64 number of detected
         conflicting ordered pairs (step 1) per world.
     """
-    if not isinstance(resolver, Resolver):
-        raise TypeError(f"resolver must implement hasim.saa.Resolver, got {type(resolver)!r}")
     k = params.z_scale
-    hook = getattr(resolver, "with_z_scale", None)
-    if callable(hook):  # resolvers that measure speeds in real space (Mujumdar)
-        resolver = hook(k)
+    resolver = _z_scaled(resolver, k)
     w_n, n_n = equipped.shape
     n_own = w_n * n_n
     pw = np.asarray(pair_w, dtype=np.int64)
@@ -242,25 +245,122 @@ def sense_and_avoid(
     chosen = np.where(took_cand, cand, np.where(new_lat >= 0, lat_pair, -1))
     owners = np.flatnonzero(chosen >= 0)
     ch = chosen[owners]
-
-    v_cmd = np.array(v_plan, dtype=np.float64, copy=True)
-    if ch.size:
-        base = np.where(c_pl[ch][:, None], v_pl[ch], v_cur[ch])
-        v_res = resolver.resolve(
-            r[ch], base, v_int[ch], params.hold_radius_m, np.asarray(speed)[pw[ch], pi[ch]]
-        )
-        v_real = from_sphere_space(v_res, k)
-        if envelope is not None:
-            rows_env = Envelope(
-                envelope.speed_min[pw[ch], pi[ch]],
-                envelope.speed_max[pw[ch], pi[ch]],
-                envelope.vz_min[pw[ch], pi[ch]],
-                envelope.vz_max[pw[ch], pi[ch]],
-            )
-            v_real = feasible_command(
-                v_real, r[ch], v_int[ch], k, params.hold_radius_m, params.lookahead_s, rows_env
-            )
-        v_cmd.reshape(n_own, 3)[owners] = v_real
-
+    v_cmd = resolve_chosen(
+        v_plan, pos_s, vel_s, plan_s, speed, pw[ch], pi[ch], pj[ch], c_pl[ch],
+        resolver, params, envelope,
+    )  # fmt: skip
     n_conf = np.bincount(pw[c_cur], minlength=w_n).astype(np.int64)
     return v_cmd, new_lat.reshape(w_n, n_n), n_conf
+
+
+def _z_scaled(resolver: Resolver, z_scale: float) -> Resolver:
+    """The resolver to use in sphere space (its ``with_z_scale`` hook, if it has one)."""
+    if not isinstance(resolver, Resolver):
+        raise TypeError(f"resolver must implement hasim.saa.Resolver, got {type(resolver)!r}")
+    hook = getattr(resolver, "with_z_scale", None)
+    if callable(hook):  # resolvers that measure speeds in real space (Mujumdar)
+        out: Resolver = hook(z_scale)
+        return out
+    return resolver
+
+
+def resolve_chosen(
+    v_plan: FloatArray,
+    pos_s: FloatArray,
+    vel_s: FloatArray,
+    plan_s: FloatArray,
+    speed: FloatArray,
+    cw: IntArray,
+    ci: IntArray,
+    cj: IntArray,
+    use_plan: BoolArray,
+    resolver: Resolver,
+    params: SaaParams,
+    envelope: Envelope | None = None,
+    compiled: bool = False,
+) -> FloatArray:
+    """Step 4 of the SAA step: resolve the chosen rows, the plan velocity elsewhere.
+
+    Args:
+        v_plan: (W, N, 3) plan velocities, m/s (real space).
+        pos_s, vel_s, plan_s: (W, N, 3) positions, current and plan velocities in
+            sphere space.
+        speed: (W, N) cruise speeds, m/s.
+        cw, ci, cj: (C,) world, own aircraft and chosen intruder of every resolving
+            aircraft, in increasing ``(cw, ci)`` order.
+        use_plan: (C,) resolve the plan velocity (True: the plan conflicts with the
+            chosen intruder) or else the current one.
+        resolver: already adapted to sphere space (:func:`sense_and_avoid` does it).
+        params: the SAA parameters.
+        envelope: optional velocity envelope (module docstring, step 4).
+        compiled: the envelope's grid choice by the compiled loop (same choice).
+
+    Returns:
+        (W, N, 3) commanded velocity, m/s, real space: ``v_plan`` bit for bit on every
+        row not listed.
+    """
+    k = params.z_scale
+    n_n = v_plan.shape[1]
+    v_cmd = np.array(v_plan, dtype=np.float64, copy=True)
+    if cw.size == 0:
+        return v_cmd
+    r = pos_s[cw, cj] - pos_s[cw, ci]
+    v_int = vel_s[cw, cj]
+    base = np.where(use_plan[:, None], plan_s[cw, ci], vel_s[cw, ci])
+    v_res = resolver.resolve(r, base, v_int, params.hold_radius_m, np.asarray(speed)[cw, ci])
+    v_real = from_sphere_space(v_res, k)
+    if envelope is not None:
+        rows_env = Envelope(
+            envelope.speed_min[cw, ci],
+            envelope.speed_max[cw, ci],
+            envelope.vz_min[cw, ci],
+            envelope.vz_max[cw, ci],
+        )
+        v_real = feasible_command(
+            v_real, r, v_int, k, params.hold_radius_m, params.lookahead_s, rows_env,
+            compiled=compiled,
+        )  # fmt: skip
+    v_cmd.reshape(-1, 3)[cw * n_n + ci] = v_real
+    return v_cmd
+
+
+def sense_and_avoid_compiled(
+    pos: FloatArray,
+    vel: FloatArray,
+    speed: FloatArray,
+    equipped: BoolArray,
+    active: BoolArray,
+    v_plan: FloatArray,
+    latched: IntArray,
+    resolver: Resolver,
+    params: SaaParams,
+    envelope: Envelope | None = None,
+) -> tuple[FloatArray, IntArray, IntArray]:
+    """:func:`sense_and_avoid` over every pair, with steps 1-3 and the envelope's grid compiled.
+
+    The compiled scan (:func:`hasim.saa.compiled.scan_conflicts`) finds its own pairs
+    (no pair list); ``active`` (W, N) says which aircraft can be intruders. Step 4 is
+    :func:`resolve_chosen`, as in the reference path. Same returns as
+    :func:`sense_and_avoid`.
+
+    Raises:
+        hasim.saa.compiled.NumbaMissingError: numba is not installed.
+    """
+    from hasim.saa.compiled import scan_conflicts
+
+    k = params.z_scale
+    resolver = _z_scaled(resolver, k)
+    pos_s = to_sphere_space(pos, k)
+    vel_s = to_sphere_space(vel, k)
+    plan_s = to_sphere_space(v_plan, k)
+    eq = np.asarray(equipped, dtype=bool)
+    chosen, use_plan, new_lat, n_conf = scan_conflicts(
+        pos_s, vel_s, plan_s, eq, np.asarray(active, dtype=bool), latched,
+        params.radius_m, params.hold_radius_m, params.lookahead_s,
+    )  # fmt: skip
+    cw, ci = np.nonzero(chosen >= 0)
+    v_cmd = resolve_chosen(
+        v_plan, pos_s, vel_s, plan_s, speed, cw, ci, chosen[cw, ci], use_plan[cw, ci],
+        resolver, params, envelope, compiled=True,
+    )  # fmt: skip
+    return v_cmd, new_lat, n_conf

@@ -131,9 +131,19 @@ def _pick(
     env: Envelope,
     heading_step_rad: float,
     n_speeds: int,
+    compiled: bool = False,
 ) -> FloatArray:
     """The grid command chosen for ``rows`` (module docstring, steps 3-4)."""
     cand = _grid(env.take(rows), v_clip[rows], heading_step_rad, n_speeds)  # (m, C, 3)
+    if compiled:  # the same choice, one compiled loop (hasim.saa.compiled.pick_grid)
+        from hasim.saa.compiled import pick_grid
+
+        k = pick_grid(
+            cand, to_sphere_space(cand, z_scale), v_ideal[rows], r_s[rows], v_int_s[rows],
+            radius, lookahead_s,
+        )  # fmt: skip
+        chosen: FloatArray = cand[np.arange(rows.size), k]
+        return chosen
     conf, d_min, t_out = _conflict(
         r_s[rows, None, :],
         to_sphere_space(cand, z_scale),
@@ -161,6 +171,7 @@ def feasible_command(
     lookahead_s: float,
     env: Envelope,
     heading_step_rad: float = np.deg2rad(5.0),
+    compiled: bool = False,
 ) -> FloatArray:
     """A flyable command for each of M resolutions (see the module docstring).
 
@@ -173,6 +184,8 @@ def feasible_command(
         lookahead_s: look-ahead, s.
         env: the envelope of the M own aircraft.
         heading_step_rad: heading spacing of the fallback grid, rad.
+        compiled: choose among the grid with the compiled loop of
+            :func:`hasim.saa.compiled.pick_grid` (the same choice; needs numba).
 
     Returns:
         (M, 3) command inside the envelope, m/s, real space.
@@ -198,5 +211,6 @@ def feasible_command(
                 env,
                 heading_step_rad,
                 n_speeds,
+                compiled,
             )
     return out

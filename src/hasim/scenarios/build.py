@@ -76,6 +76,7 @@ def sim_params(cfg: ScenarioConfig) -> SimParams:
         duration_s=cfg.sim.duration_s,
         dt_s=cfg.sim.dt_s,
         decision_period_s=cfg.sim.decision_period_s,
+        kernels=cfg.sim.kernels or "numpy",
         los_h_m=nm_to_m(sep.horizontal_nm),
         los_v_m=ft_to_m(sep.vertical_ft),
         nmac_h_m=ft_to_m(sep.nmac_horizontal_ft),

@@ -68,6 +68,13 @@ class SimConfig(_Model):
         gt=0,
         description="Trajectory snapshot period, s; a multiple of dt_s (absent: every dt_s).",
     )
+    kernels: Literal["numpy", "compiled"] | None = Field(
+        None,
+        description=(
+            'Hot-path implementation: "numpy" (absent: the reference) or "compiled" '
+            "(numba; the kernels extra)."
+        ),
+    )
 
     @model_validator(mode="after")
     def _steps(self) -> SimConfig:

@@ -35,7 +35,8 @@ from hasim.geometry.pruning import candidate_pairs
 from hasim.pilots.actions import STRAIGHT, apply_actions
 from hasim.pilots.base import DecisionContext, PilotSet
 from hasim.pilots.dynamic import with_current_levels
-from hasim.saa.detection import sense_and_avoid
+from hasim.saa.base import Resolver
+from hasim.saa.detection import sense_and_avoid, sense_and_avoid_compiled
 from hasim.saa.envelope import Envelope
 from hasim.saa.guidance import advance_waypoints, waypoint_velocity
 from hasim.saa.registry import resolver_from_params
@@ -121,6 +122,31 @@ class _SaaPairs:
         wi, j_out = np.divmod(key, state.n_aircraft)
         w_out, i_out = np.divmod(wi, state.n_aircraft)
         return w_out, i_out, j_out
+
+
+def _saa(
+    state: AircraftState,
+    equipped: BoolArray,
+    v_plan: FloatArray,
+    latched: IntArray,
+    saa_pairs: _SaaPairs | None,
+    resolver: Resolver,
+    params: SimParams,
+    envelope: Envelope,
+) -> tuple[FloatArray, IntArray]:
+    """One SAA step: the compiled scan (``saa_pairs`` None) or the reference pair list."""
+    if saa_pairs is None:
+        v_cmd, lat, _ = sense_and_avoid_compiled(
+            state.pos, state.vel, state.speed, equipped, state.active, v_plan, latched,
+            resolver, params.saa, envelope,
+        )  # fmt: skip
+        return v_cmd, lat
+    pw, pi, pj = saa_pairs.pairs(state, equipped, latched)
+    v_cmd, lat, _ = sense_and_avoid(
+        state.pos, state.vel, state.speed, equipped, v_plan, pw, pi, pj, latched,
+        resolver, params.saa, envelope,
+    )  # fmt: skip
+    return v_cmd, lat
 
 
 def _equipped(state: AircraftState, params: SimParams) -> BoolArray:
@@ -227,7 +253,9 @@ def simulate(
     metrics = MetricsAccumulator(state, plan, params)
     prev_action = np.full(state.active.shape, STRAIGHT, dtype=np.int8)
     latched = np.full(state.active.shape, -1, dtype=np.int64)
-    saa_pairs = _SaaPairs(state, _equipped(state, params), params)
+    saa_pairs = (  # the compiled scan finds its own pairs
+        None if params.kernels == "compiled" else _SaaPairs(state, _equipped(state, params), params)
+    )
     envelope = _envelope(state, params)
     uas = state.kind == UAS
     manned = state.kind == MANNED
@@ -246,20 +274,8 @@ def simulate(
         equipped = _equipped(state, params)
         psi_eff, theta_eff = state.psi_cmd, state.theta_cmd
         if np.any(equipped):
-            pw, pi, pj = saa_pairs.pairs(state, equipped, latched)
-            v_cmd, latched, _ = sense_and_avoid(
-                state.pos,
-                state.vel,
-                state.speed,
-                equipped,
-                v_plan,
-                pw,
-                pi,
-                pj,
-                latched,
-                resolver,
-                params.saa,
-                envelope,
+            v_cmd, latched = _saa(
+                state, equipped, v_plan, latched, saa_pairs, resolver, params, envelope
             )
             resolving = manned & (latched >= 0)
             if np.any(resolving):

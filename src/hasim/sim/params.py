@@ -48,6 +48,9 @@ class SimParams:
         record_every_s: trajectory recording period, s (None: no recording).
         dense_pair_limit: worlds of at most this many aircraft track every pair
             densely (per-pair minimum separations); larger ones use pruned pairs.
+        kernels: "numpy" (the reference path) or "compiled" (the SAA conflict scan
+            as one numba kernel, :mod:`hasim.saa.compiled`; needs the ``kernels``
+            extra). Both give the same decisions (docs/benchmarks.md, "Kernels").
     """
 
     duration_s: float = 600.0
@@ -64,6 +67,7 @@ class SimParams:
     uas_capture_radius_m: float = 0.5 * NM
     record_every_s: float | None = None
     dense_pair_limit: int = 64
+    kernels: Literal["numpy", "compiled"] = "numpy"
 
     def __post_init__(self) -> None:
         if not (self.duration_s > 0 and self.dt_s > 0):
@@ -71,6 +75,8 @@ class SimParams:
         ratio = self.decision_period_s / self.dt_s
         if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
             raise ValueError("sim: decision_period_s must be a whole multiple of dt_s")
+        if self.kernels not in ("numpy", "compiled"):
+            raise ValueError(f"sim: kernels must be 'numpy' or 'compiled', got {self.kernels!r}")
 
     @property
     def n_steps(self) -> int:

@@ -1,0 +1,172 @@
+r"""The SAA step's hot loops as compiled kernels (issue 13; reference: :mod:`hasim.saa.detection`).
+
+:func:`scan_conflicts` does, for every world, what the numpy path does with a pair
+list from :func:`hasim.geometry.pruning.candidate_pairs` and the first half of
+:func:`hasim.saa.detection.sense_and_avoid`: find the conflicts of every equipped
+aircraft with its current velocity (step 1 of the SAA step), choose its earliest
+one, test its plan velocity against the latched and the chosen intruder (step 2),
+and update the latch (step 3). The resolution (step 4) runs on the few chosen rows
+through the reference's numpy code (:func:`hasim.saa.detection.resolve_chosen`),
+except the envelope's grid choice, :func:`pick_grid` (one loop over rows x
+candidates instead of (m, C) arrays; the candidates themselves are built in numpy).
+
+Pairs are found by sweep-and-prune over the swept boxes of the look-ahead segments
+in sphere space (z scaled by ``R_h / R_v``, DESIGN 4), each box inflated by ``R/2``
+on every axis plus a relative slack of 1e-6 and an absolute one of 1e-12 of the
+coordinate magnitude (the argument of :mod:`hasim.geometry.pruning`: a point of each
+segment at the time of a conflict lies in its box, and the two points are less than
+R apart on every axis). The sweep runs along the most selective axis (smallest mean
+box length over the spread); boxes are sorted by their lower bound on it (a stable
+sort on exact float keys); for every box the later boxes whose lower bound is not
+above its upper one are checked for overlap on the other two axes, and every
+overlapping pair gets the exact test of :func:`hasim.saa.detection.detect` in both
+directions (each direction whose own aircraft is equipped).
+
+Agreement with the reference path: the arithmetic is the reference's, operation by
+operation, except that a dot product is summed ``(x x + y y) + z z`` where numpy's
+``einsum`` may round differently in the last bit. A decision can therefore differ
+only where the reference's own margin is below about 1e-15 relative: two conflicts
+predicted at the same instant, or an entry exactly at the look-ahead or on the
+sphere. Ties go, as in the reference, to the lowest intruder index (the earliest
+conflict) or the first candidate (the grid). ``tests/test_saa_compiled.py`` drives
+both paths on seeded crowded boxes, degenerate geometries, hypothesis traffic and
+the envelope grid, and asserts the same latches, choices and counts, and the same
+states after 600 engine steps (bit-identical in every case so far).
+
+numba is imported on the first call only (it is the ``kernels`` extra); the kernels
+(:mod:`hasim.saa.scan_kernel`) are compiled once and kept in numba's on-disk cache.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+import numpy as np
+
+from hasim.io import UserError
+from hasim.types import BoolArray, FloatArray, IntArray
+
+__all__ = ["NumbaMissingError", "kernels_available", "pick_grid", "scan_conflicts"]
+
+_lock = threading.Lock()
+_module: Any = None
+
+
+class NumbaMissingError(UserError, ImportError):
+    """``kernels = "compiled"`` without numba installed (one-line message, CLI exit 2)."""
+
+
+def kernels_available() -> bool:
+    """Whether the compiled kernels can be used (numba is importable)."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _load() -> Any:
+    """The kernel module (compiled on first use, then from numba's on-disk cache)."""
+    try:
+        from hasim.saa import scan_kernel
+    except ImportError as exc:
+        if exc.name not in ("numba", "llvmlite"):
+            raise
+        raise NumbaMissingError(
+            'kernels = "compiled" needs numba: pip install "hasim[kernels]" (or use "numpy")'
+        ) from None
+    return scan_kernel
+
+
+def _kernels() -> Any:
+    global _module
+    with _lock:
+        if _module is None:
+            _module = _load()
+        return _module
+
+
+def scan_conflicts(
+    pos_s: FloatArray,
+    vel_s: FloatArray,
+    plan_s: FloatArray,
+    equipped: BoolArray,
+    active: BoolArray,
+    latched: IntArray,
+    radius_m: float,
+    hold_radius_m: float,
+    lookahead_s: float,
+) -> tuple[IntArray, BoolArray, IntArray, IntArray]:
+    """Steps 1-3 of the SAA step for every world (module docstring), compiled.
+
+    Args:
+        pos_s, vel_s, plan_s: (W, N, 3) positions (m), current and plan velocities
+            (m/s), in sphere space (:func:`hasim.saa.base.to_sphere_space`).
+        equipped: (W, N) aircraft running SAA (active ones only).
+        active: (W, N) aircraft flying (only they are intruders).
+        latched: (W, N) int64 latched intruder, -1 for none.
+        radius_m: detection radius R (sphere space), m.
+        hold_radius_m: hold radius R' of the plan check, m.
+        lookahead_s: look-ahead T, s.
+
+    Returns:
+        ``(chosen, chosen_plan, new_latched, n_conflicts)``: chosen (W, N) int64, the
+        intruder each aircraft resolves against this step (-1: none); chosen_plan
+        (W, N) bool, whether its plan velocity conflicts with that intruder (radius
+        R'); new_latched (W, N) int64; n_conflicts (W,) int64, the detected
+        conflicting ordered pairs per world.
+
+    Raises:
+        NumbaMissingError: numba is not installed.
+    """
+    out: tuple[IntArray, BoolArray, IntArray, IntArray] = _kernels().scan(
+        np.ascontiguousarray(pos_s, dtype=np.float64),
+        np.ascontiguousarray(vel_s, dtype=np.float64),
+        np.ascontiguousarray(plan_s, dtype=np.float64),
+        np.ascontiguousarray(equipped, dtype=np.bool_),
+        np.ascontiguousarray(active, dtype=np.bool_),
+        np.ascontiguousarray(latched, dtype=np.int64),
+        float(radius_m),
+        float(hold_radius_m),
+        float(lookahead_s),
+    )
+    return out
+
+
+def pick_grid(
+    cand: FloatArray,
+    cand_s: FloatArray,
+    v_ideal: FloatArray,
+    r_s: FloatArray,
+    v_int_s: FloatArray,
+    radius: float,
+    lookahead_s: float,
+) -> IntArray:
+    """The envelope's grid choice per row (:func:`hasim.saa.envelope.feasible_command`,
+    steps 3-4), compiled: the index into the C candidates of each of the m rows, that
+    of the conflict-free candidate nearest to ``v_ideal`` (first on ties), or when none
+    is free, of the largest miss distance over [0, T] (inside the zone: the earliest
+    exit), first on ties, as the reference's argmin / argmax.
+
+    Args:
+        cand: (m, C, 3) candidate commands, m/s, real space; ``cand_s`` the same in
+            sphere space.
+        v_ideal: (m, 3) the resolver's commands, m/s, real space.
+        r_s, v_int_s: (m, 3) relative position (m) and intruder velocity (m/s) in
+            sphere space.
+        radius: hold radius in sphere space, m. lookahead_s: look-ahead T, s.
+
+    Raises:
+        NumbaMissingError: numba is not installed.
+    """
+    out: IntArray = _kernels().pick(
+        np.ascontiguousarray(cand, dtype=np.float64),
+        np.ascontiguousarray(cand_s, dtype=np.float64),
+        np.ascontiguousarray(v_ideal, dtype=np.float64),
+        np.ascontiguousarray(r_s, dtype=np.float64),
+        np.ascontiguousarray(v_int_s, dtype=np.float64),
+        float(radius),
+        float(lookahead_s),
+    )
+    return out

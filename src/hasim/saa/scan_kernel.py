@@ -1,0 +1,235 @@
+"""numba kernels of :mod:`hasim.saa.compiled` (imported only when the compiled path is used).
+
+Module-level functions so that numba's on-disk cache (``cache=True``) holds them
+across processes; the arithmetic and its order are documented in
+:mod:`hasim.saa.compiled`. Importing this module needs numba.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from hasim.geometry.cpa import V_EPS
+from hasim.types import BoolArray, FloatArray, IntArray
+
+__all__ = ["detect1", "pick", "scan", "sphere1"]
+
+_V_EPS2: float = V_EPS * V_EPS
+_REL_SLACK: float = 1e-6
+"""Relative slack of the swept boxes (as :mod:`hasim.geometry.pruning`)."""
+_MAG_SLACK: float = 1e-12
+"""Slack per unit of coordinate magnitude."""
+
+
+@numba.njit(cache=True, nogil=True)
+def sphere1(
+    rx: float, ry: float, rz: float, vx: float, vy: float, vz: float, radius: float
+) -> tuple[float, bool, float, float, bool]:
+    """One row of ``sphere_entry_exit(r, v, radius)``: (t_cpa, hit, t_in, t_out, |r| < R)."""
+    vv = (vx * vx + vy * vy) + vz * vz
+    rv = (rx * vx + ry * vy) + rz * vz
+    moving = vv > _V_EPS2
+    t = -rv / vv if moving else 0.0
+    mx, my, mz = rx + vx * t, ry + vy * t, rz + vz * t
+    d = np.sqrt((mx * mx + my * my) + mz * mz)
+    hit = d < radius
+    half = np.sqrt(max(radius * radius - d * d, 0.0) / (vv if moving else 1.0))
+    if not moving:
+        half = 1e12
+    if not hit:
+        half = 0.0
+    inside = np.sqrt((rx * rx + ry * ry) + rz * rz) < radius
+    return t, hit, t - half, t + half, inside
+
+
+@numba.njit(cache=True, nogil=True)
+def detect1(
+    rx: float, ry: float, rz: float, vx: float, vy: float, vz: float, radius: float, la: float
+) -> tuple[bool, float]:
+    """One row of ``detect(r, v_rel)`` with ``v = -v_rel``: (conflict, entry time)."""
+    _, hit, t_in, _, inside = sphere1(rx, ry, rz, vx, vy, vz, radius)
+    if inside:
+        return True, 0.0
+    if hit and t_in >= 0.0 and t_in <= la:
+        return True, t_in
+    return False, np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def pair_test(
+    p: FloatArray,
+    v_own: FloatArray,
+    v: FloatArray,
+    w: int,
+    i: int,
+    j: int,
+    radius: float,
+    la: float,
+) -> tuple[bool, float]:
+    """Own i (velocity ``v_own[w, i]``: current or plan), intruder j (``v[w, j]``).
+
+    ``r = p_j - p_i``, ``v_rel = v_own_i - v_j``, the path ``r - v_rel t`` (``detect``).
+    """
+    rx = p[w, j, 0] - p[w, i, 0]
+    ry = p[w, j, 1] - p[w, i, 1]
+    rz = p[w, j, 2] - p[w, i, 2]
+    vx = -(v_own[w, i, 0] - v[w, j, 0])
+    vy = -(v_own[w, i, 1] - v[w, j, 1])
+    vz = -(v_own[w, i, 2] - v[w, j, 2])
+    return detect1(rx, ry, rz, vx, vy, vz, radius, la)
+
+
+@numba.njit(cache=True, nogil=True)
+def offer(best_t: FloatArray, best_j: IntArray, w: int, i: int, j: int, t: float) -> None:
+    if t < best_t[w, i] or (t == best_t[w, i] and j < best_j[w, i]):
+        best_t[w, i] = t
+        best_j[w, i] = j
+
+
+@numba.njit(cache=True, nogil=True)
+def sweep_axis(lo: FloatArray, hi: FloatArray, m: int) -> int:
+    """The most selective axis of the first m boxes: smallest mean length over spread."""
+    best, best_sel = 0, np.inf
+    for ax in range(3):
+        length, b_lo, b_hi = 0.0, np.inf, -np.inf
+        for a in range(m):
+            length += hi[a, ax] - lo[a, ax]
+            b_lo = min(b_lo, lo[a, ax])
+            b_hi = max(b_hi, hi[a, ax])
+        sel = (length / m) / max(b_hi - b_lo, 1e-300)
+        if sel < best_sel:
+            best, best_sel = ax, sel
+    return best
+
+
+@numba.njit(cache=True, nogil=True)
+def scan(
+    p: FloatArray,
+    v: FloatArray,
+    plan: FloatArray,
+    equipped: BoolArray,
+    active: BoolArray,
+    latched: IntArray,
+    radius: float,
+    hold: float,
+    la: float,
+) -> tuple[IntArray, BoolArray, IntArray, IntArray]:
+    n_w, n = equipped.shape
+    best_t = np.full((n_w, n), np.inf)
+    best_j = np.full((n_w, n), -1, np.int64)
+    n_conf = np.zeros(n_w, np.int64)
+    half = 0.5 * radius
+    lo = np.empty((n, 3))
+    hi = np.empty((n, 3))
+    for w in range(n_w):
+        ids = np.flatnonzero(active[w])
+        m = ids.size
+        for a in range(m):
+            k = ids[a]
+            for ax in range(3):
+                x0 = p[w, k, ax]
+                x1 = x0 + v[w, k, ax] * la
+                a0, a1 = min(x0, x1), max(x0, x1)
+                slack = half * _REL_SLACK + _MAG_SLACK * max(abs(a0), abs(a1))
+                lo[a, ax] = a0 - half - slack
+                hi[a, ax] = a1 + half + slack
+        if m < 2:
+            continue
+        ax = sweep_axis(lo, hi, m)
+        o1, o2 = (ax + 1) % 3, (ax + 2) % 3
+        order = np.argsort(lo[:m, ax], kind="mergesort")
+        for s in range(m):
+            a = order[s]
+            for u in range(s + 1, m):
+                b = order[u]
+                if lo[b, ax] > hi[a, ax]:
+                    break
+                if lo[b, o1] > hi[a, o1] or lo[a, o1] > hi[b, o1]:
+                    continue
+                if lo[b, o2] > hi[a, o2] or lo[a, o2] > hi[b, o2]:
+                    continue
+                i, j = ids[a], ids[b]
+                if equipped[w, i]:
+                    c, t = pair_test(p, v, v, w, i, j, radius, la)
+                    if c:
+                        n_conf[w] += 1
+                        offer(best_t, best_j, w, i, j, t)
+                if equipped[w, j]:
+                    c, t = pair_test(p, v, v, w, j, i, radius, la)
+                    if c:
+                        n_conf[w] += 1
+                        offer(best_t, best_j, w, j, i, t)
+    chosen = np.full((n_w, n), -1, np.int64)
+    chosen_plan = np.zeros((n_w, n), np.bool_)
+    new_lat = np.full((n_w, n), -1, np.int64)
+    for w in range(n_w):
+        for i in range(n):
+            if not equipped[w, i]:
+                continue
+            lj = latched[w, i]
+            has_lat = lj >= 0 and lj != i and active[w, lj]
+            keep, t_lat, c_lat = False, np.inf, False
+            if has_lat:
+                c_lat, t_l = pair_test(p, plan, v, w, i, lj, hold, la)
+                keep = c_lat
+                t_lat = t_l
+            cj = best_j[w, i]
+            lat = lj if has_lat else -1
+            new = -1
+            if cj >= 0 and ((not keep) or best_t[w, i] < t_lat):
+                new = cj
+            elif keep:
+                new = lat
+            new_lat[w, i] = new
+            if new < 0:
+                continue
+            chosen[w, i] = new
+            if new == lat:
+                chosen_plan[w, i] = c_lat
+            else:
+                chosen_plan[w, i] = pair_test(p, plan, v, w, i, new, hold, la)[0]
+    return chosen, chosen_plan, new_lat, n_conf
+
+
+@numba.njit(cache=True, nogil=True)
+def pick(
+    cand: FloatArray,
+    cand_s: FloatArray,
+    v_ideal: FloatArray,
+    r_s: FloatArray,
+    v_int_s: FloatArray,
+    radius: float,
+    la: float,
+) -> IntArray:
+    """:func:`hasim.saa.compiled.pick_grid` (arguments and result documented there)."""
+    m, n_c = cand.shape[0], cand.shape[1]
+    out = np.zeros(m, np.int64)
+    for a in range(m):
+        rx, ry, rz = r_s[a, 0], r_s[a, 1], r_s[a, 2]
+        row_inside = np.sqrt((rx * rx + ry * ry) + rz * rz) < radius
+        best_free, best_d = -1, np.inf
+        best_any, best_score = 0, -np.inf
+        for c in range(n_c):
+            vx = v_int_s[a, 0] - cand_s[a, c, 0]
+            vy = v_int_s[a, 1] - cand_s[a, c, 1]
+            vz = v_int_s[a, 2] - cand_s[a, c, 2]
+            t, hit, t_in, t_out, inside = sphere1(rx, ry, rz, vx, vy, vz, radius)
+            conflict = inside or (hit and t_in >= 0.0 and t_in <= la)
+            if not conflict:
+                dx = cand[a, c, 0] - v_ideal[a, 0]
+                dy = cand[a, c, 1] - v_ideal[a, 1]
+                dz = cand[a, c, 2] - v_ideal[a, 2]
+                dist = np.sqrt((dx * dx + dy * dy) + dz * dz)
+                if dist < best_d or best_free < 0:
+                    best_free, best_d = c, dist
+            if row_inside:
+                score = -t_out
+            else:
+                ts = min(max(t, 0.0), la)
+                qx, qy, qz = rx + vx * ts, ry + vy * ts, rz + vz * ts
+                score = np.sqrt((qx * qx + qy * qy) + qz * qz)
+            if score > best_score:
+                best_any, best_score = c, score
+        out[a] = best_free if best_free >= 0 else best_any
+    return out

@@ -1,0 +1,266 @@
+"""The compiled SAA scan agrees with the numpy reference path (issue 13; hasim.saa.compiled).
+
+The reference is :func:`hasim.saa.detection.sense_and_avoid` on the list of every
+ordered pair (equipped own, active intruder), which the engine's pruned pair list
+must equal in effect (tests/test_pruning.py). Both paths are driven on seeded crowded
+boxes with random latches, on degenerate geometries (coincident aircraft, zero
+relative velocity, exact ties, a latch on an inactive intruder or on itself), on
+hypothesis traffic, and through the engine for 600 steps of the benchmark set-up
+(every aircraft MVP-equipped) and of the paper's (UAS with SAA1 or SAA2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import hasim.saa
+from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan, heading_pitch_to_velocity
+from hasim.io import UserError
+from hasim.pilots.base import PilotSet
+from hasim.pilots.level0 import Level0
+from hasim.saa import compiled
+from hasim.saa.base import SaaParams
+from hasim.saa.detection import sense_and_avoid, sense_and_avoid_compiled
+from hasim.saa.registry import resolver_from_params
+from hasim.sim.engine import simulate
+from hasim.sim.params import SimParams
+from hasim.units import FT, NM
+
+pytest.importorskip("numba")
+
+Arr = np.ndarray
+
+
+def _all_pairs(eq: Arr, active: Arr) -> tuple[Arr, Arr, Arr]:
+    n = eq.shape[1]
+    ww, ii = np.nonzero(eq)
+    pw, pi = np.repeat(ww, n), np.repeat(ii, n)
+    pj = np.tile(np.arange(n), ww.size)
+    keep = (pi != pj) & active[pw, pj]
+    return pw[keep], pi[keep], pj[keep]
+
+
+def _both(
+    pos: Arr, vel: Arr, speed: Arr, eq: Arr, active: Arr, plan: Arr, lat: Arr, saa: SaaParams
+) -> tuple[tuple[Arr, Arr, Arr], tuple[Arr, Arr, Arr]]:
+    res = resolver_from_params(saa)
+    pw, pi, pj = _all_pairs(eq, active)
+    ref = sense_and_avoid(pos, vel, speed, eq, plan, pw, pi, pj, lat, res, saa)
+    out = sense_and_avoid_compiled(pos, vel, speed, eq, active, plan, lat, res, saa)
+    return ref, out
+
+
+def _assert_same(ref: tuple[Arr, Arr, Arr], out: tuple[Arr, Arr, Arr]) -> None:
+    np.testing.assert_array_equal(out[1], ref[1])  # latches
+    np.testing.assert_array_equal(out[2], ref[2])  # conflict counts
+    np.testing.assert_allclose(out[0], ref[0], rtol=1e-9, atol=1e-9)  # commands
+
+
+def _random_box(rng: np.random.Generator, w: int, n: int, half_km: float) -> dict[str, Arr]:
+    h = half_km * 1e3
+    pos = np.stack(
+        [rng.uniform(-h, h, (w, n)), rng.uniform(-h, h, (w, n)), rng.uniform(3e3, 9e3, (w, n))],
+        -1,
+    )
+    hd, sp = rng.uniform(0, 2 * np.pi, (w, n)), rng.uniform(80.0, 280.0, (w, n))
+    vel = np.stack([sp * np.sin(hd), sp * np.cos(hd), rng.normal(0.0, 3.0, (w, n))], -1)
+    active = rng.random((w, n)) > 0.1
+    eq = active & (rng.random((w, n)) > 0.3)
+    lat = np.where(eq & (rng.random((w, n)) > 0.6), rng.integers(0, n, (w, n)), -1)
+    plan = vel + rng.normal(0.0, 20.0, vel.shape)
+    return {"pos": pos, "vel": vel, "speed": sp, "eq": eq, "active": active, "plan": plan,
+            "lat": lat}  # fmt: skip
+
+
+@pytest.mark.parametrize("resolver", ["mvp", "fasano", "mujumdar"])
+@pytest.mark.parametrize("seed", range(6))
+def test_crowded_boxes_agree_with_the_reference(resolver: str, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    b = _random_box(rng, 3, 80, 60.0)
+    saa = SaaParams(resolver=resolver, lookahead_s=float(rng.choice([20.0, 120.0, 300.0])))
+    ref, out = _both(b["pos"], b["vel"], b["speed"], b["eq"], b["active"], b["plan"], b["lat"], saa)
+    assert ref[2].sum() > 0 and (ref[1] >= 0).sum() > 0  # the boxes do hold conflicts
+    _assert_same(ref, out)
+
+
+def _one_world(pos: list[list[float]], vel: list[list[float]]) -> dict[str, Arr]:
+    p, v = np.asarray(pos, float)[None], np.asarray(vel, float)[None]
+    n = p.shape[1]
+    return {"pos": p, "vel": v, "speed": np.linalg.norm(v, axis=-1) + 100.0,
+            "eq": np.ones((1, n), bool), "active": np.ones((1, n), bool), "plan": v.copy(),
+            "lat": np.full((1, n), -1, np.int64)}  # fmt: skip
+
+
+def test_degenerate_geometries() -> None:
+    saa = SaaParams(resolver="mvp", lookahead_s=120.0)
+    r = saa.r_h_m
+    cases = [
+        _one_world([[0, 0, 5000], [0, 0, 5000]], [[200, 0, 0], [200, 0, 0]]),  # coincident
+        _one_world([[0, 0, 5000], [r / 2, 0, 5000]], [[0, 0, 0], [0, 0, 0]]),  # still, inside
+        _one_world([[0, 0, 5000], [3 * r, 0, 5000]], [[100, 0, 0], [100, 0, 0]]),  # parallel
+        # two intruders with the same entry time (mirror images): the lower index wins
+        _one_world(
+            [[0, 0, 5000], [20e3, 5e3, 5000], [20e3, -5e3, 5000]],
+            [[200, 0, 0], [-200, 0, 0], [-200, 0, 0]],
+        ),
+        # entry exactly at the look-ahead (head-on, closing 400 m/s)
+        _one_world([[0, 0, 5000], [r + 400.0 * 120.0, 0, 5000]], [[200, 0, 0], [-200, 0, 0]]),
+    ]
+    for b in cases:
+        ref, out = _both(b["pos"], b["vel"], b["speed"], b["eq"], b["active"], b["plan"],
+                         b["lat"], saa)  # fmt: skip
+        _assert_same(ref, out)
+    tie = cases[3]
+    _, out = _both(tie["pos"], tie["vel"], tie["speed"], tie["eq"], tie["active"], tie["plan"],
+                   tie["lat"], saa)  # fmt: skip
+    assert out[1][0, 0] == 1  # the tie goes to the lowest intruder index, as in the reference
+
+
+def test_latches_on_an_inactive_intruder_or_on_itself_are_released() -> None:
+    saa = SaaParams(resolver="mvp", lookahead_s=120.0)
+    b = _one_world(
+        [[0, 0, 5000], [20e3, 0, 5000], [0, 30e3, 5000]],
+        [[200, 0, 0], [-200, 0, 0], [0, -200, 0]],
+    )
+    b["active"][0, 1] = False
+    b["eq"][0, 1] = False
+    b["lat"][0] = [1, -1, 2]  # 0 latched on an inactive aircraft, 2 on itself
+    ref, out = _both(b["pos"], b["vel"], b["speed"], b["eq"], b["active"], b["plan"], b["lat"], saa)
+    _assert_same(ref, out)
+    assert out[1][0, 0] != 1 and out[1][0, 2] != 2
+
+
+coord = st.integers(-40, 40).map(lambda k: 1000.0 * k)
+speed = st.integers(-300, 300).map(float)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(st.tuples(coord, coord, coord, speed, speed, speed), min_size=2, max_size=9),
+    st.data(),
+)
+def test_hypothesis_traffic_agrees(rows: list[tuple[float, ...]], data: st.DataObject) -> None:
+    a = np.asarray(rows, float)
+    n = a.shape[0]
+    b = _one_world(a[:, :3].tolist(), a[:, 3:].tolist())
+    b["eq"][0] = data.draw(st.lists(st.booleans(), min_size=n, max_size=n))
+    b["lat"][0] = data.draw(st.lists(st.integers(-1, n - 1), min_size=n, max_size=n))
+    b["lat"] = np.where(b["eq"], b["lat"], -1)
+    b["plan"] = b["vel"] + data.draw(st.sampled_from([0.0, 30.0, -50.0]))
+    la = data.draw(st.sampled_from([1.0, 20.0, 120.0, 300.0]))
+    saa = SaaParams(resolver="mvp", lookahead_s=la)
+    ref, out = _both(b["pos"], b["vel"], b["speed"], b["eq"], b["active"], b["plan"], b["lat"], saa)
+    _assert_same(ref, out)
+
+
+def _crowd(n: int, seed: int, uas_every: int = 0) -> tuple[AircraftState, FlightPlan]:
+    """N aircraft in a 600 x 300 km box, FL100-FL450, 150-550 kt, level, straight ahead."""
+    rng = np.random.default_rng(seed)
+    pos = np.stack(
+        [rng.uniform(-300e3, 300e3, n), rng.uniform(-150e3, 150e3, n),
+         rng.uniform(10000, 45000, n) * FT], -1,
+    )[None]  # fmt: skip
+    spd = (rng.uniform(150, 550, n) * 0.514444)[None]
+    psi = rng.uniform(0, 2 * math.pi, n)[None]
+    th = np.zeros_like(psi)
+    kind = np.full((1, n), MANNED, np.int8)
+    if uas_every:
+        kind[0, ::uas_every] = UAS
+    vel = heading_pitch_to_velocity(spd, psi, th)
+    state = AircraftState(
+        t=0.0, pos=pos, vel=vel, speed=spd, psi=psi, theta=th, psi_cmd=psi.copy(),
+        theta_cmd=th.copy(), vel_cmd=vel.copy(), kind=kind, active=np.ones((1, n), bool),
+        wp_index=np.zeros((1, n), np.int64), level=np.where(kind == UAS, -1, 0).astype(np.int8),
+    )  # fmt: skip
+    far = pos + vel / spd[..., None] * 1e7
+    plan = FlightPlan(start=pos.copy(), waypoints=far[:, :, None, :],
+                      n_waypoints=np.ones((1, n), np.int64))  # fmt: skip
+    return state, plan
+
+
+@pytest.mark.parametrize(
+    ("resolver", "equipped", "uas_every"),
+    [("mvp", "all", 0), ("fasano", "uas", 4), ("mujumdar", "uas", 4)],
+)
+def test_engine_runs_agree_for_600_steps(resolver: str, equipped: str, uas_every: int) -> None:
+    state, plan = _crowd(191, 7, uas_every)
+    saa = SaaParams(resolver=resolver, lookahead_s=300.0, r_h_m=5 * NM, r_v_m=1000 * FT)
+    params = SimParams(duration_s=600.0, saa=saa, saa_equipped=equipped)  # type: ignore[arg-type]
+    pilots = PilotSet((Level0(),), np.zeros((1, 191), np.int64))
+    ref = simulate(state, plan, params, pilots, np.random.default_rng(0))
+    fast = dataclasses.replace(params, kernels="compiled")
+    out = simulate(state, plan, fast, pilots, np.random.default_rng(0))
+    np.testing.assert_allclose(out.final_state.pos, ref.final_state.pos, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(out.metrics.los_events, ref.metrics.los_events)
+    np.testing.assert_array_equal(out.metrics.nmac_events, ref.metrics.nmac_events)
+    off = dataclasses.replace(params, saa_equipped="none", duration_s=600.0)
+    free = simulate(state, plan, off, pilots, np.random.default_rng(0))
+    moved = np.abs(ref.final_state.pos - free.final_state.pos).max(axis=-1)
+    assert np.sum(moved > 1.0) >= 3  # the SAA did resolve conflicts in these runs
+
+
+def test_missing_numba_is_a_one_line_user_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(compiled, "_module", None)
+    monkeypatch.delitem(sys.modules, "hasim.saa.scan_kernel", raising=False)
+    monkeypatch.delattr(hasim.saa, "scan_kernel", raising=False)
+    monkeypatch.setitem(sys.modules, "numba", None)  # import numba -> ImportError
+    assert not compiled.kernels_available()
+    b = _one_world([[0, 0, 5000], [20e3, 0, 5000]], [[200, 0, 0], [-200, 0, 0]])
+    with pytest.raises(UserError, match=r'kernels = "compiled" needs numba') as err:
+        compiled.scan_conflicts(
+            b["pos"], b["vel"], b["plan"], b["eq"], b["active"], b["lat"], 9260.0, 9300.0, 60.0
+        )
+    assert "\n" not in str(err.value)
+
+
+def test_kernels_field_is_validated_and_absent_by_default() -> None:
+    from hasim.runner.runs import config_dict
+    from hasim.scenarios import example_path
+    from hasim.scenarios.loader import ScenarioError, apply_overrides, load_scenario
+
+    cfg = load_scenario(example_path("head_on"))
+    assert "kernels" not in config_dict(cfg)["sim"]  # run ids do not change
+    fast = apply_overrides(cfg, {"sim.kernels": "compiled"})
+    assert fast.sim.kernels == "compiled"
+    with pytest.raises(ScenarioError, match="kernels"):
+        apply_overrides(cfg, {"sim.kernels": "fast"})
+    with pytest.raises(ValueError, match="kernels"):
+        SimParams(kernels="fast")  # type: ignore[arg-type]
+
+
+def test_envelope_grid_choice_agrees_with_the_reference() -> None:
+    """feasible_command's compiled grid choice (free, fallback and inside-zone rows)."""
+    from hasim.saa.base import to_sphere_space
+    from hasim.saa.envelope import Envelope, _conflict, _grid, clip_to_envelope, feasible_command
+
+    rng = np.random.default_rng(3)
+    m, k, radius, la = 400, 20.0, 12000.0, 120.0
+    r = np.stack([rng.uniform(-40e3, 40e3, m), rng.uniform(-40e3, 40e3, m),
+                  rng.uniform(-900, 900, m)], -1)  # fmt: skip
+    r[:40] *= 0.1  # some rows start inside the zone: the earliest exit is chosen
+    v_int = np.stack([rng.uniform(-300, 300, m), rng.uniform(-300, 300, m),
+                      rng.uniform(-10, 10, m)], -1)  # fmt: skip
+    v_ideal = np.stack([rng.uniform(-600, 600, m), rng.uniform(-600, 600, m),
+                        rng.uniform(-30, 30, m)], -1)  # fmt: skip
+    fixed = rng.random(m) < 0.5  # manned: constant speed; else a UAS speed band
+    spd = rng.uniform(80, 250, m)
+    env = Envelope(np.where(fixed, spd, 100.0), np.where(fixed, spd, 185.0),
+                   np.full(m, -15.0), np.full(m, 15.0))  # fmt: skip
+    r_s, v_s = to_sphere_space(r, k), to_sphere_space(v_int, k)
+    ref = feasible_command(v_ideal, r_s, v_s, k, radius, la, env)
+    out = feasible_command(v_ideal, r_s, v_s, k, radius, la, env, compiled=True)
+    np.testing.assert_array_equal(out, ref)
+    clip = clip_to_envelope(v_ideal, env)
+    bad, _, _ = _conflict(r_s, to_sphere_space(clip, k), v_s, radius, la)
+    assert bad.sum() > 40  # the grid was searched on many rows
+    rows = np.flatnonzero(bad & ~fixed)
+    cand = _grid(env.take(rows), clip[rows], np.deg2rad(5.0), 3)
+    c_conf, _, _ = _conflict(r_s[rows, None], to_sphere_space(cand, k), v_s[rows, None], radius, la)
+    assert np.all(c_conf, axis=1).sum() > 5  # and some rows had no free command (fallback)
