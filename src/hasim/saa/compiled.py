@@ -47,7 +47,13 @@ import numpy as np
 from hasim.io import UserError
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["NumbaMissingError", "kernels_available", "pick_grid", "scan_conflicts"]
+__all__ = [
+    "NumbaMissingError",
+    "import_kernels",
+    "kernels_available",
+    "pick_grid",
+    "scan_conflicts",
+]
 
 _lock = threading.Lock()
 _module: Any = None
@@ -66,24 +72,29 @@ def kernels_available() -> bool:
     return True
 
 
-def _load() -> Any:
-    """The kernel module (compiled on first use, then from numba's on-disk cache)."""
+def import_kernels(module: str) -> Any:
+    """Import a kernel module (``hasim.saa.scan_kernel``, ``hasim.sim.metrics_kernel``).
+
+    Raises:
+        NumbaMissingError: numba is not installed.
+    """
+    import importlib
+
     try:
-        from hasim.saa import scan_kernel
+        return importlib.import_module(module)
     except ImportError as exc:
         if exc.name not in ("numba", "llvmlite"):
             raise
         raise NumbaMissingError(
             'kernels = "compiled" needs numba: pip install "hasim[kernels]" (or use "numpy")'
         ) from None
-    return scan_kernel
 
 
 def _kernels() -> Any:
     global _module
     with _lock:
         if _module is None:
-            _module = _load()
+            _module = import_kernels("hasim.saa.scan_kernel")
         return _module
 
 

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -140,6 +141,11 @@ class MetricsAccumulator:
         self.kind = state.kind.astype(np.int64)
         self.verts = plan.polyline()
         self.dense = n <= params.dense_pair_limit
+        self.kernels: Any = None  # the compiled kernels (hasim.sim.metrics_kernel)
+        if params.kernels == "compiled":
+            from hasim.saa.compiled import import_kernels
+
+            self.kernels = import_kernels("hasim.sim.metrics_kernel")
         self.los_events = np.zeros((w, 3), np.int64)
         self.nmac_events = np.zeros((w, 3), np.int64)
         self.time_in_los = np.zeros((w, 3))
@@ -181,7 +187,8 @@ class MetricsAccumulator:
             pi, pj = self.iu[pk], self.ju[pk]
             hh, vv = h[pw, pk], v[pw, pk]
         else:
-            pw, pi, pj = pairs_within(state.pos, state.active, 2 * p.los_h_m, 2 * p.los_v_m)
+            near = pairs_within if self.kernels is None else self.kernels.pairs_within
+            pw, pi, pj = near(state.pos, state.active, 2 * p.los_h_m, 2 * p.los_v_m)
             d = state.pos[pw, pj] - state.pos[pw, pi]
             hh = np.hypot(d[:, 0], d[:, 1])
             vv = np.abs(d[:, 2])
@@ -221,7 +228,10 @@ class MetricsAccumulator:
         step = np.linalg.norm(state.pos - prev.pos, axis=-1)
         self.flown += np.where(moved, step, 0.0)
         self.active_time += np.where(moved, dt, 0.0)
-        dist, _, dz = polyline_offsets(state.pos, self.verts)
+        if self.kernels is None:
+            dist, _, dz = polyline_offsets(state.pos, self.verts)
+        else:
+            dist, dz = self.kernels.track_distance_height(state.pos, self.verts)
         self.dev_sum += np.where(moved, dist * dt, 0.0)
         self.vdev_sum += np.where(moved, np.abs(dz) * dt, 0.0)
         self.clips += clipped

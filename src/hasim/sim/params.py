@@ -48,9 +48,11 @@ class SimParams:
         record_every_s: trajectory recording period, s (None: no recording).
         dense_pair_limit: worlds of at most this many aircraft track every pair
             densely (per-pair minimum separations); larger ones use pruned pairs.
-        kernels: "numpy" (the reference path) or "compiled" (the SAA conflict scan
-            as one numba kernel, :mod:`hasim.saa.compiled`; needs the ``kernels``
-            extra). Both give the same decisions (docs/benchmarks.md, "Kernels").
+        kernels: "numpy" (the reference path) or "compiled" (the SAA conflict scan,
+            the envelope's grid choice and the per-step metrics' pairs and offsets as
+            numba kernels, :mod:`hasim.saa.compiled`, :mod:`hasim.sim.metrics_kernel`;
+            needs the ``kernels`` extra). Both give the same decisions
+            (docs/benchmarks.md, "Kernels").
     """
 
     duration_s: float = 600.0
