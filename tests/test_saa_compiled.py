@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -264,3 +265,25 @@ def test_envelope_grid_choice_agrees_with_the_reference() -> None:
     cand = _grid(env.take(rows), clip[rows], np.deg2rad(5.0), 3)
     c_conf, _, _ = _conflict(r_s[rows, None], to_sphere_space(cand, k), v_s[rows, None], radius, la)
     assert np.all(c_conf, axis=1).sum() > 5  # and some rows had no free command (fallback)
+
+
+def test_cli_run_without_numba_exits_2_with_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`hasim run` of a scenario asking for compiled kernels, numba missing: exit 2."""
+    from hasim.cli.main import main
+    from hasim.scenarios import example_path
+
+    text = example_path("head_on").read_text()
+    scen = tmp_path / "k.toml"
+    scen.write_text(text.replace("[sim]\n", '[sim]\nkernels = "compiled"\n', 1))
+    monkeypatch.setattr(compiled, "_module", None)
+    monkeypatch.delitem(sys.modules, "hasim.saa.scan_kernel", raising=False)
+    monkeypatch.delitem(sys.modules, "hasim.sim.metrics_kernel", raising=False)
+    monkeypatch.delattr(hasim.saa, "scan_kernel", raising=False)
+    monkeypatch.setitem(sys.modules, "numba", None)
+    with pytest.raises(SystemExit) as ex:
+        main(["run", str(scen), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert ex.value.code == 2 and "needs numba" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "out").exists()
