@@ -287,3 +287,28 @@ def test_cli_run_without_numba_exits_2_with_one_line(
     err = capsys.readouterr().err.strip()
     assert ex.value.code == 2 and "needs numba" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("mode", "resolver"), [("shared", "fasano"), ("uas", "mvp")])
+def test_airspace_runs_with_compiled_kernels_give_the_same_summary(
+    mode: str, resolver: str
+) -> None:
+    """The study's run kind: kernels = "compiled" changes nothing but the time, and an
+    absent field keeps the run id of every existing study."""
+    import json
+
+    from hasim.runner.runs import make_kind_run
+    from hasim.studies.airspace.run import parse_airspace_run, simulate_airspace
+    from hasim.studies.responsibility.study import QUICK_DURATION_S, QUICK_TRAFFIC
+
+    base = {"mode": mode, "resolver": resolver, "pilots": "level0", "traffic": QUICK_TRAFFIC,
+            "duration_s": QUICK_DURATION_S}  # fmt: skip
+    docs = []
+    for extra in ({}, {"kernels": "compiled"}):
+        s = simulate_airspace(parse_airspace_run({**base, **extra}), 3).summary
+        s.pop("timings")
+        docs.append(json.dumps(s, sort_keys=True))
+    assert docs[0] == docs[1] and '"los_events"' in docs[0]
+    plain = make_kind_run("airspace", base, 3, {})
+    numpy = make_kind_run("airspace", {**base, "kernels": "numpy"}, 3, {})
+    assert "kernels" not in plain.resolved() and plain.run_id != numpy.run_id

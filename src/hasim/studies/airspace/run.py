@@ -77,6 +77,8 @@ class AirspaceRunConfig(BaseModel):
             when the policies are not available; the assignment is still drawn).
         levels: the level mix of the manned pilots (:class:`LevelMix`).
         traffic: the synthetic traffic generator's parameters (docs/traffic.md).
+        kernels: the engine's kernels, ``"numpy"`` (absent) or ``"compiled"``
+            (``[sim] kernels``; the same results, docs/benchmarks.md "Kernels").
     """
 
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
@@ -88,6 +90,9 @@ class AirspaceRunConfig(BaseModel):
     pilots: Literal["trained", "level0"] = Field("trained", description="Pilot models.")
     levels: LevelMix = Field(default_factory=LevelMix, description="Level mix.")
     traffic: AirspaceParams = Field(default_factory=AirspaceParams, description="Traffic.")
+    kernels: Literal["numpy", "compiled"] | None = Field(
+        None, description='Engine kernels: "numpy" (absent) or "compiled" (numba).'
+    )
 
 
 def parse_airspace_run(data: Mapping[str, Any], source: str = "<airspace>") -> AirspaceRunConfig:
@@ -188,6 +193,8 @@ def expand(cfg: AirspaceRunConfig, seed: int) -> Expanded:
     data["sim"] = {**data["sim"], "duration_s": float(duration), "seed": engine_seed}
     if cfg.record_every_s is not None:
         data["sim"]["record_every_s"] = cfg.record_every_s
+    if cfg.kernels is not None:
+        data["sim"]["kernels"] = cfg.kernels
     scenario = parse_scenario(data, f"airspace run seed {seed}")
     rule = "given" if cfg.duration_s is not None else "auto"
     return Expanded(scenario, assigned, flown.astype(np.int8), rule, engine_seed)

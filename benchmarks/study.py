@@ -1,0 +1,109 @@
+"""Benchmark: the responsibility study's wall time against BlueSky's for the same simulated time.
+
+Runs the responsibility study (paper IV-B: {manned, shared, uas} x {SAA1, SAA2, MVP} x
+seeds, 191 aircraft, trained pilots, through the study runner with ``--n-jobs``
+workers) into a temporary directory once per kernel path (``--kernels``), and counts
+the simulated seconds of its runs. BlueSky cannot fly our pilots, so its figure is the
+time its CD&R engine needs for the same simulated seconds at N = 191: the
+sim-s/wall-s of bench_sim.py (CSTATEBASED + MVP, 191 aircraft of the engine benchmark's
+traffic, measured in the same run) divided into the study's simulated seconds. That
+is the comparison of issue 13's "responsibility study >= 10x faster than BlueSky for the
+same simulated time". The full study is ``--seeds 0-29`` (270 runs); the default is a
+quarter-hour subset.
+
+::
+
+    .venv/bin/python benchmarks/study.py [--seeds 0-2] [--kernels compiled numpy]
+        [--n-jobs 2] [--no-bluesky]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from common import default_bench_sim_path, generate_traffic, run_bluesky, write_traffic_csv
+from hasim.runner.sweep import parse_seeds
+from hasim.saa.compiled import kernels_available
+from hasim.studies.airspace.run import expand, parse_airspace_run
+from hasim.studies.responsibility.study import (
+    DEFAULT_RESOLVERS,
+    MODES,
+    run_responsibility_study,
+    study_base_config,
+)
+
+
+def simulated_seconds(base: dict[str, object], seeds: list[int]) -> float:
+    """Total simulated time of the study's runs (each run's own auto duration), s."""
+    total = 0.0
+    for r in DEFAULT_RESOLVERS:
+        for m in MODES:
+            cfg = parse_airspace_run({**base, "mode": m, "resolver": r}, "study benchmark")
+            total += sum(expand(cfg, s).scenario.sim.duration_s for s in seeds)
+    return total
+
+
+def main() -> None:
+    """Run the benchmark and print the figures."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", default="0-2", help="study seeds (0-29: the full study)")
+    ap.add_argument(
+        "--kernels",
+        nargs="+",
+        choices=("compiled", "numpy"),
+        default=["compiled", "numpy"] if kernels_available() else ["numpy"],
+    )
+    ap.add_argument("--n-jobs", type=int, default=2)
+    ap.add_argument("--no-bluesky", action="store_true")
+    ap.add_argument("--bluesky-python", type=Path, default=Path("/work/bsvenv/bin/python"))
+    ap.add_argument("--bench-sim", type=Path, default=default_bench_sim_path())
+    args = ap.parse_args()
+    seeds = parse_seeds(args.seeds)
+    base = study_base_config(None)
+    sim_s = simulated_seconds(base, seeds)
+    n_runs = len(seeds) * len(MODES) * len(DEFAULT_RESOLVERS)
+    load = "/".join(f"{x:.1f}" for x in os.getloadavg())
+    cpus = os.cpu_count()
+    print(
+        f"# responsibility study: {n_runs} runs, seeds {args.seeds}, {sim_s:.0f} simulated s "
+        f"of 191 aircraft; n_jobs {args.n_jobs}; load avg {load} on {cpus} CPUs"
+    )
+    walls: dict[str, float] = {}
+    for k in args.kernels:
+        with tempfile.TemporaryDirectory(prefix="hasim-study-bench-") as tmp:
+            t0 = time.perf_counter()
+            run_responsibility_study(Path(tmp) / "study", seeds=seeds, base={**base, "kernels": k},
+                                     n_jobs=args.n_jobs)  # fmt: skip
+            walls[k] = time.perf_counter() - t0
+        print(f"hasim   : {walls[k]:.1f} s wall (kernels {k}; {sim_s / walls[k]:.0f} simulated s "
+              f"per wall s over {args.n_jobs} workers)", flush=True)  # fmt: skip
+    bs_rate = math.nan
+    if not args.no_bluesky:
+        with tempfile.TemporaryDirectory(prefix="hasim-study-bench-bs-") as tmp:
+            csv_path = Path(tmp) / "traffic_n191_seed42.csv"
+            write_traffic_csv(generate_traffic(191, 42), csv_path)
+            bs = run_bluesky(args.bluesky_python, args.bench_sim, csv_path, 191, 600.0, 42, 480.0)
+        if bs.ok:
+            bs_rate = bs.sim_s_per_wall_s
+            print(f"BlueSky : {bs_rate:.1f} sim-s/wall-s at N = 191 (bench_sim.py, one process) "
+                  f"-> {sim_s / bs_rate:.0f} s for the study's simulated time")  # fmt: skip
+        else:
+            print(f"BlueSky : failed ({bs.note})")
+    head = args.kernels[0]
+    if math.isfinite(bs_rate):
+        ratio = (sim_s / bs_rate) / walls[head]
+        verdict = "MET" if ratio >= 10 else "NOT met"
+        per = ratio / args.n_jobs
+        print(f"ratio   : {ratio:.1f}x (kernels {head}; aim >= 10x: {verdict}); {per:.1f}x per "
+              f"hasim worker against BlueSky's one process")  # fmt: skip
+    for k in args.kernels[1:]:
+        print(f"  {k:<6}: {walls[k] / walls[head]:.2f}x the {head} wall time")
+
+
+if __name__ == "__main__":
+    main()
