@@ -50,10 +50,10 @@ from common import (
 )
 from hasim.dynamics.state import MANNED, AircraftState, FlightPlan, heading_pitch_to_velocity
 from hasim.geometry.frames import latlon_to_local
+from hasim.kernels import kernels_available
 from hasim.pilots.base import PilotSet
 from hasim.pilots.registry import get_pilot
 from hasim.saa.base import SaaParams
-from hasim.saa.compiled import kernels_available
 from hasim.sim.engine import SimResult, simulate
 from hasim.sim.params import SimParams
 from hasim.units import deg_to_rad, ft_to_m, kt_to_mps, nm_to_m
@@ -175,6 +175,23 @@ class HasimBench:
         self.los_events = int(res.metrics.los_events[0].sum())
 
 
+def _profile(bench: HasimBench) -> None:
+    """One cProfile'd repetition (cProfile inflates the many small calls)."""
+    import cProfile
+    import io
+    import pstats
+
+    prof = cProfile.Profile()
+    rng = np.random.default_rng(bench.seed)
+    prof.runcall(simulate, bench.warm_state, bench.plan, bench.params, bench.pilots, rng)
+    out = io.StringIO()
+    pstats.Stats(prof, stream=out).sort_stats("cumulative").print_stats(22)
+    print(f"  profile ({bench.kernels}, one run under cProfile):")
+    for line in out.getvalue().splitlines():
+        if line.strip() and ("(" in line or "ncalls" in line):
+            print("    " + line.strip())
+
+
 def _fmt_rate(x: float) -> str:
     return "n/a" if not math.isfinite(x) else (f"{x:.1f}" if x >= 10 else f"{x:.3g}")
 
@@ -230,6 +247,12 @@ def _parse() -> argparse.Namespace:
     )
     p.add_argument("--scale-ref-n", type=int, default=191)
     p.add_argument("--traffic-dir", type=Path, default=None, help="keep the traffic CSVs here")
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="after the timed runs, one cProfile'd run of the first kernel path per N "
+        "(top 22 functions by cumulative time)",
+    )
     p.add_argument(
         "--kernels",
         nargs="+",
@@ -323,6 +346,8 @@ def _bench_one(args: argparse.Namespace, n: int, span: float, traffic_dir: Path)
                 f"  split : {b.kernels}: " + ", ".join(parts) + f"  (median run, "
                 f"{span / total:.3g} steps/s)"
             )
+    if args.profile:
+        _profile(hs)
     b_rate, bs_bound = math.nan, math.nan
     oks = [r for r in bs_runs if r.ok]
     if oks:

@@ -27,8 +27,8 @@ import time
 from pathlib import Path
 
 from common import default_bench_sim_path, generate_traffic, run_bluesky, write_traffic_csv
+from hasim.kernels import kernels_available
 from hasim.runner.sweep import parse_seeds
-from hasim.saa.compiled import kernels_available
 from hasim.studies.airspace.run import expand, parse_airspace_run
 from hasim.studies.responsibility.study import (
     DEFAULT_RESOLVERS,

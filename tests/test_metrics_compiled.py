@@ -16,10 +16,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hasim.geometry.pruning import pairs_within
+from hasim.kernels import import_kernels
 from hasim.pilots.base import PilotSet
 from hasim.pilots.level0 import Level0
 from hasim.saa.base import SaaParams
-from hasim.saa.compiled import import_kernels
 from hasim.sim.engine import simulate
 from hasim.sim.metrics import polyline_offsets
 from hasim.sim.params import SimParams

@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 import hasim.saa
 from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan, heading_pitch_to_velocity
 from hasim.io import UserError
+from hasim.kernels import kernels_available
 from hasim.pilots.base import PilotSet
 from hasim.pilots.level0 import Level0
 from hasim.saa import compiled
@@ -212,7 +213,7 @@ def test_missing_numba_is_a_one_line_user_error(monkeypatch: pytest.MonkeyPatch)
     monkeypatch.delitem(sys.modules, "hasim.saa.scan_kernel", raising=False)
     monkeypatch.delattr(hasim.saa, "scan_kernel", raising=False)
     monkeypatch.setitem(sys.modules, "numba", None)  # import numba -> ImportError
-    assert not compiled.kernels_available()
+    assert not kernels_available()
     b = _one_world([[0, 0, 5000], [20e3, 0, 5000]], [[200, 0, 0], [-200, 0, 0]])
     with pytest.raises(UserError, match=r'kernels = "compiled" needs numba') as err:
         compiled.scan_conflicts(
@@ -280,6 +281,7 @@ def test_cli_run_without_numba_exits_2_with_one_line(
     monkeypatch.setattr(compiled, "_module", None)
     monkeypatch.delitem(sys.modules, "hasim.saa.scan_kernel", raising=False)
     monkeypatch.delitem(sys.modules, "hasim.sim.metrics_kernel", raising=False)
+    monkeypatch.delitem(sys.modules, "hasim.dynamics.dynamics_kernel", raising=False)
     monkeypatch.delattr(hasim.saa, "scan_kernel", raising=False)
     monkeypatch.setitem(sys.modules, "numba", None)
     with pytest.raises(SystemExit) as ex:

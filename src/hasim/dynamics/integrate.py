@@ -100,6 +100,7 @@ def step_dynamics(
     psi_cmd: FloatArray | None = None,
     theta_cmd: FloatArray | None = None,
     vel_cmd: FloatArray | None = None,
+    compiled: bool = False,
 ) -> tuple[AircraftState, BoolArray]:
     """Advance every active aircraft by ``dt`` seconds.
 
@@ -111,6 +112,8 @@ def step_dynamics(
             (default: the state's own commands).
         vel_cmd: (W, N, 3) UAS velocity command, m/s, already limited with
             :func:`clip_uas_command` (default: the state's ``vel_cmd``).
+        compiled: one numba kernel (:mod:`hasim.dynamics.dynamics_kernel`; the same
+            bits; needs numba) instead of the numpy steps.
 
     Returns:
         The state at t + dt (commands kept as given for UAS, as in the state for
@@ -120,6 +123,8 @@ def step_dynamics(
     psi_c = state.psi_cmd if psi_cmd is None else psi_cmd
     th_c = state.theta_cmd if theta_cmd is None else theta_cmd
     v_c = state.vel_cmd if vel_cmd is None else vel_cmd
+    if compiled:
+        return _step_compiled(state, dt, params, psi_c, th_c, v_c)
 
     psi_m, th_m, v_m, d_m = _manned_step(state, psi_c, th_c, dt, params.manned_tau_s)
     v_u, d_u = _uas_step(state, v_c, dt, params.uas_tau_s)
@@ -163,4 +168,43 @@ def step_dynamics(
         theta_cmd=theta_cmd_out,
         vel_cmd=vel_cmd_out,
     )
+    return new, clipped
+
+
+def _step_compiled(
+    state: AircraftState,
+    dt: float,
+    params: DynamicsParams,
+    psi_c: FloatArray,
+    th_c: FloatArray,
+    v_c: FloatArray,
+) -> tuple[AircraftState, BoolArray]:
+    """:func:`step_dynamics` through the compiled kernel (bit for bit the same)."""
+    from hasim.kernels import import_kernels
+
+    kern = import_kernels("hasim.dynamics.dynamics_kernel")
+    tau, tau_u = params.manned_tau_s, params.uas_tau_s
+    k_half = float(np.exp(-(0.5 * dt) / tau))  # the reference's numpy exp, not libm's
+    k_full = float(np.exp(-dt / tau))
+    k_u = float(np.exp(-dt / tau_u))
+    f64 = np.float64
+    pos, vel, psi, theta, theta_cmd, vel_cmd, v_u, clipped = kern.step(
+        np.ascontiguousarray(state.pos, f64), np.ascontiguousarray(state.vel, f64),
+        np.ascontiguousarray(state.speed, f64), np.ascontiguousarray(state.psi, f64),
+        np.ascontiguousarray(state.theta, f64), np.ascontiguousarray(state.kind),
+        np.ascontiguousarray(state.active), np.ascontiguousarray(psi_c, f64),
+        np.ascontiguousarray(th_c, f64), np.ascontiguousarray(v_c, f64),
+        np.ascontiguousarray(state.theta_cmd, f64), np.ascontiguousarray(state.vel_cmd, f64),
+        k_half, k_full, float(dt), k_u, float(tau_u), float(params.floor_m),
+        float(params.ceiling_m),
+    )  # fmt: skip
+    uas = (state.kind == UAS) & state.active
+    if np.any(uas):
+        _, psi_u, th_u = velocity_to_heading_pitch(v_u)
+        psi = np.where(uas, psi_u, psi)
+        theta = np.where(uas, th_u, theta)
+    new = state.replace(
+        t=state.t + dt, pos=pos, vel=vel, psi=psi, theta=theta, theta_cmd=theta_cmd,
+        vel_cmd=vel_cmd,
+    )  # fmt: skip
     return new, clipped

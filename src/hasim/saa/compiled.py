@@ -44,50 +44,13 @@ from typing import Any
 
 import numpy as np
 
-from hasim.io import UserError
+from hasim.kernels import import_kernels
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = [
-    "NumbaMissingError",
-    "import_kernels",
-    "kernels_available",
-    "pick_grid",
-    "scan_conflicts",
-]
+__all__ = ["pick_grid", "scan_conflicts"]
 
 _lock = threading.Lock()
 _module: Any = None
-
-
-class NumbaMissingError(UserError, ImportError):
-    """``kernels = "compiled"`` without numba installed (one-line message, CLI exit 2)."""
-
-
-def kernels_available() -> bool:
-    """Whether the compiled kernels can be used (numba is importable)."""
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-def import_kernels(module: str) -> Any:
-    """Import a kernel module (``hasim.saa.scan_kernel``, ``hasim.sim.metrics_kernel``).
-
-    Raises:
-        NumbaMissingError: numba is not installed.
-    """
-    import importlib
-
-    try:
-        return importlib.import_module(module)
-    except ImportError as exc:
-        if exc.name not in ("numba", "llvmlite"):
-            raise
-        raise NumbaMissingError(
-            'kernels = "compiled" needs numba: pip install "hasim[kernels]" (or use "numpy")'
-        ) from None
 
 
 def _kernels() -> Any:
@@ -129,7 +92,7 @@ def scan_conflicts(
         conflicting ordered pairs per world.
 
     Raises:
-        NumbaMissingError: numba is not installed.
+        hasim.kernels.NumbaMissingError: numba is not installed.
     """
     out: tuple[IntArray, BoolArray, IntArray, IntArray] = _kernels().scan(
         np.ascontiguousarray(pos_s, dtype=np.float64),
@@ -169,7 +132,7 @@ def pick_grid(
         radius: hold radius in sphere space, m. lookahead_s: look-ahead T, s.
 
     Raises:
-        NumbaMissingError: numba is not installed.
+        hasim.kernels.NumbaMissingError: numba is not installed.
     """
     out: IntArray = _kernels().pick(
         np.ascontiguousarray(cand, dtype=np.float64),

@@ -253,9 +253,9 @@ def simulate(
     metrics = MetricsAccumulator(state, plan, params)
     prev_action = np.full(state.active.shape, STRAIGHT, dtype=np.int8)
     latched = np.full(state.active.shape, -1, dtype=np.int64)
-    saa_pairs = (  # the compiled scan finds its own pairs
-        None if params.kernels == "compiled" else _SaaPairs(state, _equipped(state, params), params)
-    )
+    compiled = params.kernels == "compiled"
+    # the compiled scan finds its own pairs
+    saa_pairs = None if compiled else _SaaPairs(state, _equipped(state, params), params)
     envelope = _envelope(state, params)
     uas = state.kind == UAS
     manned = state.kind == MANNED
@@ -288,7 +288,9 @@ def simulate(
         vel_cmd = np.where(uas[..., None], clip_uas_command(v_cmd, dyn), state.vel_cmd)
         c2 = time.perf_counter()
         prev = state
-        state, clipped = step_dynamics(state, dt, dyn, psi_eff, theta_eff, vel_cmd)
+        state, clipped = step_dynamics(
+            state, dt, dyn, psi_eff, theta_eff, vel_cmd, compiled=compiled
+        )
         wp_index, reached = advance_waypoints(
             state.pos,
             prev.pos,

@@ -143,7 +143,7 @@ class MetricsAccumulator:
         self.dense = n <= params.dense_pair_limit
         self.kernels: Any = None  # the compiled kernels (hasim.sim.metrics_kernel)
         if params.kernels == "compiled":
-            from hasim.saa.compiled import import_kernels
+            from hasim.kernels import import_kernels
 
             self.kernels = import_kernels("hasim.sim.metrics_kernel")
         self.los_events = np.zeros((w, 3), np.int64)

@@ -1,6 +1,6 @@
 """numba kernels of the per-step metrics (``kernels = "compiled"``; needs numba).
 
-Imported only through :func:`hasim.saa.compiled.import_kernels` when the compiled
+Imported only through :func:`hasim.kernels.import_kernels` when the compiled
 path is asked for. The reference path is :mod:`hasim.sim.metrics` (numpy, cKDTree);
 ``tests/test_metrics_compiled.py`` checks that both give the same pairs and offsets.
 

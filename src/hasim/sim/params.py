@@ -49,9 +49,10 @@ class SimParams:
         dense_pair_limit: worlds of at most this many aircraft track every pair
             densely (per-pair minimum separations); larger ones use pruned pairs.
         kernels: "numpy" (the reference path) or "compiled" (the SAA conflict scan,
-            the envelope's grid choice and the per-step metrics' pairs and offsets as
-            numba kernels, :mod:`hasim.saa.compiled`, :mod:`hasim.sim.metrics_kernel`;
-            needs the ``kernels`` extra). Both give the same decisions
+            the envelope's grid choice, the per-step metrics' pairs and offsets and the
+            dynamics step as numba kernels, :mod:`hasim.saa.compiled`,
+            :mod:`hasim.sim.metrics_kernel`, :mod:`hasim.dynamics.dynamics_kernel`;
+            needs the ``kernels`` extra). Both give the same results
             (docs/benchmarks.md, "Kernels").
     """
 

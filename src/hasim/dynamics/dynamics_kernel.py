@@ -1,0 +1,139 @@
+"""numba kernel of :func:`hasim.dynamics.integrate.step_dynamics` (``kernels = "compiled"``).
+
+Imported only through :func:`hasim.kernels.import_kernels`. It repeats the
+reference's arithmetic operation by operation: the lags' factors ``exp(-t / tau)``
+are computed by the caller with numpy (numba's ``exp`` is libm's, which differs from
+numpy's in the last bit for some arguments), sine, cosine and ``np.mod`` are the same
+functions in both, and the UAS heading and pitch (``arctan2``, ``hypot``) are left to
+numpy. ``tests/test_dynamics_compiled.py`` checks that both paths give the same bits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from hasim.types import BoolArray, FloatArray, Int8Array
+
+__all__ = ["step"]
+
+_TWO_PI: float = 2.0 * math.pi
+_MANNED: int = 0
+_UAS: int = 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _wrap(x: float) -> float:
+    """:func:`hasim.geometry.angles.wrap_pi` of one angle."""
+    w: float = math.pi - np.mod(math.pi - x, _TWO_PI)
+    if w <= -math.pi:
+        w = w + _TWO_PI
+    if x > -math.pi and x <= math.pi:
+        w = x
+    return w
+
+
+@numba.njit(cache=True, nogil=True)
+def step(
+    pos: FloatArray,
+    vel: FloatArray,
+    speed: FloatArray,
+    psi: FloatArray,
+    theta: FloatArray,
+    kind: Int8Array,
+    active: BoolArray,
+    psi_c: FloatArray,
+    th_c: FloatArray,
+    v_c: FloatArray,
+    theta_cmd: FloatArray,
+    vel_cmd: FloatArray,
+    k_half: float,
+    k_full: float,
+    dt: float,
+    k_u: float,
+    tau_u: float,
+    floor: float,
+    ceiling: float,
+) -> tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, BoolArray
+]:
+    """One step of every aircraft: ``(pos, vel, psi, theta, theta_cmd, vel_cmd, v_uas,
+    clipped)``; ``psi`` and ``theta`` are final except on active UAS, whose heading and
+    pitch the caller takes from ``v_uas`` (numpy's ``velocity_to_heading_pitch``)."""
+    n_w, n = speed.shape
+    pos_o = np.empty_like(pos)
+    vel_o = np.empty_like(vel)
+    psi_o = np.empty_like(psi)
+    th_o = np.empty_like(theta)
+    thc_o = theta_cmd.copy()
+    vc_o = vel_cmd.copy()
+    v_u = np.empty_like(vel)
+    clipped = np.zeros((n_w, n), np.bool_)
+    any_clip = False
+    sixth = dt / 6.0
+    kdt = tau_u * (1.0 - k_u)
+    for w in range(n_w):
+        for a in range(n):
+            s = speed[w, a]
+            # UAS velocity lag, for every aircraft (as the reference's _uas_step)
+            for c in range(3):
+                dv = vel[w, a, c] - v_c[w, a, c]
+                v_u[w, a, c] = v_c[w, a, c] + dv * k_u
+            is_m = kind[w, a] == _MANNED and active[w, a]
+            is_u = kind[w, a] == _UAS and active[w, a]
+            if is_m:
+                e_psi = _wrap(psi[w, a] - psi_c[w, a])
+                e_th = theta[w, a] - th_c[w, a]
+                psi_m = psi_c[w, a] + e_psi * k_half
+                th_m = th_c[w, a] + e_th * k_half
+                psi_1 = psi_c[w, a] + e_psi * k_full
+                th_1 = th_c[w, a] + e_th * k_full
+                ct0, ctm, ct1 = np.cos(theta[w, a]), np.cos(th_m), np.cos(th_1)
+                v0 = (s * np.sin(psi[w, a]) * ct0, s * np.cos(psi[w, a]) * ct0,
+                      s * np.sin(theta[w, a]))  # fmt: skip
+                vm = (s * np.sin(psi_m) * ctm, s * np.cos(psi_m) * ctm, s * np.sin(th_m))
+                v1 = (s * np.sin(psi_1) * ct1, s * np.cos(psi_1) * ct1, s * np.sin(th_1))
+                for c in range(3):
+                    d = sixth * (v0[c] + 4.0 * vm[c] + v1[c])
+                    pos_o[w, a, c] = pos[w, a, c] + d
+                    vel_o[w, a, c] = v1[c]
+                psi_o[w, a] = _wrap(psi_1)
+                th_o[w, a] = th_1
+            elif is_u:
+                for c in range(3):
+                    d = v_c[w, a, c] * dt + (vel[w, a, c] - v_c[w, a, c]) * kdt
+                    pos_o[w, a, c] = pos[w, a, c] + d
+                    vel_o[w, a, c] = v_u[w, a, c]
+                    vc_o[w, a, c] = v_c[w, a, c]
+                psi_o[w, a] = psi[w, a]  # replaced by the caller
+                th_o[w, a] = theta[w, a]
+            else:
+                for c in range(3):
+                    pos_o[w, a, c] = pos[w, a, c] + 0.0
+                    vel_o[w, a, c] = vel[w, a, c]
+                psi_o[w, a] = psi[w, a]
+                th_o[w, a] = theta[w, a]
+            z = pos_o[w, a, 2]
+            if active[w, a] and (z > ceiling or z < floor):
+                clipped[w, a] = True
+                any_clip = True
+    if any_clip:  # the reference clips every altitude (all worlds) once any is clipped
+        for w in range(n_w):
+            for a in range(n):
+                pos_o[w, a, 2] = min(max(pos_o[w, a, 2], floor), ceiling)
+                if not clipped[w, a]:
+                    continue
+                vel_o[w, a, 2] = 0.0
+                if kind[w, a] == _MANNED:
+                    th_o[w, a] = 0.0
+                    thc_o[w, a] = 0.0
+                    s = speed[w, a]
+                    ct = np.cos(0.0)
+                    vel_o[w, a, 0] = s * np.sin(psi_o[w, a]) * ct
+                    vel_o[w, a, 1] = s * np.cos(psi_o[w, a]) * ct
+                    vel_o[w, a, 2] = s * np.sin(0.0)
+                else:
+                    vc_o[w, a, 2] = 0.0
+    return pos_o, vel_o, psi_o, th_o, thc_o, vc_o, v_u, clipped

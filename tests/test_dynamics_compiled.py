@@ -1,0 +1,89 @@
+"""The compiled dynamics step equals the numpy reference bit for bit (dynamics_kernel).
+
+Random manned and UAS aircraft of several worlds, some inactive, headings at and
+around +-pi with commands on the other side (the wrap), pitch commands, UAS commands
+of every direction, and aircraft that leave the altitude box (the clip, which the
+reference applies to every altitude once any aircraft is clipped).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hasim.dynamics.integrate import clip_uas_command, step_dynamics
+from hasim.dynamics.params import DynamicsParams
+from hasim.dynamics.state import MANNED, UAS, AircraftState, heading_pitch_to_velocity
+
+pytest.importorskip("numba")
+
+
+def _state(rng: np.random.Generator, w: int, n: int, near_box: bool) -> AircraftState:
+    kind = np.where(rng.random((w, n)) < 0.3, UAS, MANNED).astype(np.int8)
+    speed = rng.uniform(60.0, 280.0, (w, n))
+    psi = rng.choice([math.pi, -math.pi, 3.0, -3.0, 0.0], (w, n)) + rng.normal(0, 0.1, (w, n))
+    theta = rng.uniform(-0.17, 0.17, (w, n))
+    dyn = DynamicsParams()
+    lo, hi = (dyn.ceiling_m - 30.0, dyn.ceiling_m + 30.0) if near_box else (3e3, 9e3)
+    z = rng.uniform(lo, hi, (w, n))
+    if near_box:
+        z[:, ::3] = rng.uniform(dyn.floor_m - 20.0, dyn.floor_m + 20.0, z[:, ::3].shape)
+    pos = np.stack([rng.uniform(-5e4, 5e4, (w, n)), rng.uniform(-5e4, 5e4, (w, n)), z], -1)
+    vel = heading_pitch_to_velocity(speed, psi, theta)
+    vel = np.where((kind == UAS)[..., None], vel + rng.normal(0, 5, vel.shape), vel)
+    return AircraftState(
+        t=12.0, pos=pos, vel=vel, speed=speed, psi=psi, theta=theta,
+        psi_cmd=-np.sign(psi) * rng.uniform(2.5, math.pi, (w, n)),
+        theta_cmd=rng.choice([-0.1745, 0.0, 0.1745], (w, n)),
+        vel_cmd=vel + rng.normal(0, 30, vel.shape), kind=kind,
+        active=rng.random((w, n)) > 0.15, wp_index=np.zeros((w, n), np.int64),
+        level=np.zeros((w, n), np.int8),
+    )  # fmt: skip
+
+
+def _assert_same(state: AircraftState, dt: float, vel_cmd: np.ndarray | None = None) -> None:
+    dyn = DynamicsParams()
+    ref, rc = step_dynamics(state, dt, dyn, vel_cmd=vel_cmd)
+    out, oc = step_dynamics(state, dt, dyn, vel_cmd=vel_cmd, compiled=True)
+    np.testing.assert_array_equal(oc, rc)
+    for f in dataclasses.fields(ref):
+        a, b = getattr(ref, f.name), getattr(out, f.name)
+        assert np.array_equal(np.asarray(a), np.asarray(b)), f.name
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), f.name  # signed zeros too
+
+
+@pytest.mark.parametrize("near_box", [False, True])
+@pytest.mark.parametrize("dt", [1.0, 0.5, 5.0])
+def test_step_equals_the_reference(near_box: bool, dt: float) -> None:
+    rng = np.random.default_rng(int(dt * 10) + near_box)
+    state = _state(rng, 3, 150, near_box)
+    cmd = clip_uas_command(state.vel_cmd, DynamicsParams())
+    _assert_same(state, dt, cmd)
+    if near_box:
+        _, clipped = step_dynamics(state, dt, DynamicsParams(), vel_cmd=cmd)
+        assert clipped.sum() > 10  # the clip branch ran
+
+
+angle = st.floats(-4 * math.pi, 4 * math.pi, allow_nan=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(angle, angle, st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)),
+                min_size=1, max_size=6), st.booleans())  # fmt: skip
+def test_hypothesis_angles(rows: list[tuple[float, float, float, float]], uas: bool) -> None:
+    a = np.asarray(rows, float)[None]
+    n = a.shape[1]
+    speed = np.full((1, n), 150.0)
+    vel = heading_pitch_to_velocity(speed, a[..., 0], a[..., 2])
+    state = AircraftState(
+        t=0.0, pos=np.zeros((1, n, 3)) + 5000.0, vel=vel, speed=speed, psi=a[..., 0],
+        theta=a[..., 2], psi_cmd=a[..., 1], theta_cmd=a[..., 3], vel_cmd=vel[..., ::-1].copy(),
+        kind=np.full((1, n), UAS if uas else MANNED, np.int8), active=np.ones((1, n), bool),
+        wp_index=np.zeros((1, n), np.int64), level=np.zeros((1, n), np.int8),
+    )  # fmt: skip
+    _assert_same(state, 1.0)
