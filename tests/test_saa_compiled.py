@@ -314,3 +314,16 @@ def test_airspace_runs_with_compiled_kernels_give_the_same_summary(
     plain = make_kind_run("airspace", base, 3, {})
     numpy = make_kind_run("airspace", {**base, "kernels": "numpy"}, 3, {})
     assert "kernels" not in plain.resolved() and plain.run_id != numpy.run_id
+
+
+def test_dot3_sums_in_numpys_einsum_order() -> None:
+    """The kernels' 3-term dot product rounds exactly as numpy's einsum (the reference's)."""
+    from hasim.saa.scan_kernel import dot3
+
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(size=(3000, 3)) * 1e5, rng.normal(size=(3000, 3)) * 300
+    ref = np.einsum("...k,...k->...", a, b)
+    out = np.array([dot3(*x, *y) for x, y in zip(a, b, strict=True)])
+    np.testing.assert_array_equal(out, ref)
+    naive = (a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]) + a[:, 2] * b[:, 2]
+    assert np.mean(naive != ref) > 0.1  # the order matters: (x + y) + z would not do

@@ -23,12 +23,11 @@ overlapping pair gets the exact test of :func:`hasim.saa.detection.detect` in bo
 directions (each direction whose own aircraft is equipped).
 
 Agreement with the reference path: the arithmetic is the reference's, operation by
-operation, except that a dot product is summed ``(x x + y y) + z z`` where numpy's
-``einsum`` may round differently in the last bit. A decision can therefore differ
-only where the reference's own margin is below about 1e-15 relative: two conflicts
-predicted at the same instant, or an entry exactly at the look-ahead or on the
-sphere. Ties go, as in the reference, to the lowest intruder index (the earliest
-conflict) or the first candidate (the grid). ``tests/test_saa_compiled.py`` drives
+operation and in its order, including the 3-term dot products, which numpy's
+``einsum`` sums as ``(x + z) + y`` (:func:`hasim.saa.scan_kernel.dot3`; where the
+reference uses ``np.linalg.norm`` the kernel sums ``(x + y) + z`` as it does). Ties
+go, as in the reference, to the lowest intruder index (the earliest conflict) or the
+first candidate (the grid). ``tests/test_saa_compiled.py`` drives
 both paths on seeded crowded boxes, degenerate geometries, hypothesis traffic and
 the envelope grid, and asserts the same latches, choices and counts, and the same
 states after 600 engine steps (bit-identical in every case so far).

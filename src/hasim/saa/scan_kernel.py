@@ -13,7 +13,7 @@ import numpy as np
 from hasim.geometry.cpa import V_EPS
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["detect1", "pick", "scan", "sphere1"]
+__all__ = ["detect1", "dot3", "pick", "scan", "sphere1"]
 
 _V_EPS2: float = V_EPS * V_EPS
 _REL_SLACK: float = 1e-6
@@ -23,23 +23,35 @@ _MAG_SLACK: float = 1e-12
 
 
 @numba.njit(cache=True, nogil=True)
+def dot3(ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> float:
+    """``np.einsum("...k,...k->...", a, b)`` of one row, in numpy's order.
+
+    numpy 2.4's einsum sums a contiguous 3-term dot product as ``(x + z) + y``
+    (measured: bit-identical on 2e5 random rows, where ``(x + y) + z`` differs for 30%);
+    ``tests/test_saa_compiled.py`` checks it against numpy.
+    """
+    out: float = (ax * bx + az * bz) + ay * by
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
 def sphere1(
     rx: float, ry: float, rz: float, vx: float, vy: float, vz: float, radius: float
 ) -> tuple[float, bool, float, float, bool]:
     """One row of ``sphere_entry_exit(r, v, radius)``: (t_cpa, hit, t_in, t_out, |r| < R)."""
-    vv = (vx * vx + vy * vy) + vz * vz
-    rv = (rx * vx + ry * vy) + rz * vz
+    vv = dot3(vx, vy, vz, vx, vy, vz)
+    rv = dot3(rx, ry, rz, vx, vy, vz)
     moving = vv > _V_EPS2
     t = -rv / vv if moving else 0.0
     mx, my, mz = rx + vx * t, ry + vy * t, rz + vz * t
-    d = np.sqrt((mx * mx + my * my) + mz * mz)
+    d = np.sqrt(dot3(mx, my, mz, mx, my, mz))
     hit = d < radius
     half = np.sqrt(max(radius * radius - d * d, 0.0) / (vv if moving else 1.0))
     if not moving:
         half = 1e12
     if not hit:
         half = 0.0
-    inside = np.sqrt((rx * rx + ry * ry) + rz * rz) < radius
+    inside = np.sqrt(dot3(rx, ry, rz, rx, ry, rz)) < radius  # _norm: einsum
     return t, hit, t - half, t + half, inside
 
 
@@ -207,7 +219,7 @@ def pick(
     out = np.zeros(m, np.int64)
     for a in range(m):
         rx, ry, rz = r_s[a, 0], r_s[a, 1], r_s[a, 2]
-        row_inside = np.sqrt((rx * rx + ry * ry) + rz * rz) < radius
+        row_inside = np.sqrt((rx * rx + ry * ry) + rz * rz) < radius  # linalg.norm order
         best_free, best_d = -1, np.inf
         best_any, best_score = 0, -np.inf
         for c in range(n_c):
@@ -220,7 +232,7 @@ def pick(
                 dx = cand[a, c, 0] - v_ideal[a, 0]
                 dy = cand[a, c, 1] - v_ideal[a, 1]
                 dz = cand[a, c, 2] - v_ideal[a, 2]
-                dist = np.sqrt((dx * dx + dy * dy) + dz * dz)
+                dist = np.sqrt((dx * dx + dy * dy) + dz * dz)  # linalg.norm order
                 if dist < best_d or best_free < 0:
                     best_free, best_d = c, dist
             if row_inside:
@@ -228,7 +240,7 @@ def pick(
             else:
                 ts = min(max(t, 0.0), la)
                 qx, qy, qz = rx + vx * ts, ry + vy * ts, rz + vz * ts
-                score = np.sqrt((qx * qx + qy * qy) + qz * qz)
+                score = np.sqrt(dot3(qx, qy, qz, qx, qy, qz))  # einsum
             if score > best_score:
                 best_any, best_score = c, score
         out[a] = best_free if best_free >= 0 else best_any
