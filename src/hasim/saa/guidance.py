@@ -117,8 +117,9 @@ def advance_waypoints(
     done = idx >= nwp
     k = np.clip(np.minimum(idx, nwp - 1), 0, wps.shape[2] - 1)
     km1 = np.maximum(k - 1, 0)
-    wp = np.take_along_axis(wps, k[..., None, None], axis=2)[:, :, 0, :]
-    wp_prev = np.take_along_axis(wps, km1[..., None, None], axis=2)[:, :, 0, :]
+    w_ix, n_ix = np.arange(k.shape[0])[:, None], np.arange(k.shape[1])[None, :]
+    wp = wps[w_ix, n_ix, k]  # gathers (the values of take_along_axis, cheaper)
+    wp_prev = wps[w_ix, n_ix, km1]
     p = np.asarray(pos, dtype=np.float64)
     leg = np.where((k >= 1)[..., None], wp - wp_prev, wp - np.asarray(prev_pos, dtype=np.float64))
     rel = p - wp

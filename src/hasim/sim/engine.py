@@ -177,13 +177,26 @@ def _envelope(state: AircraftState, params: SimParams) -> Envelope:
     )
 
 
-def _finished_manned(state: AircraftState, plan: FlightPlan) -> BoolArray:
+@dataclass(frozen=True)
+class _Finish:
+    """What :func:`_finished_manned` needs of the (fixed) plan, computed once per run."""
+
+    start: FloatArray
+    leg: FloatArray
+    length2: FloatArray
+
+    @classmethod
+    def of(cls, plan: FlightPlan) -> _Finish:
+        dest = plan.final_target()[..., :2]
+        start = plan.start[..., :2]
+        leg = dest - start
+        return cls(start, leg, np.einsum("...k,...k->...", leg, leg))
+
+
+def _finished_manned(state: AircraftState, fin: _Finish) -> BoolArray:
     """Manned aircraft whose horizontal progress passed the destination's plane."""
-    dest = plan.final_target()[..., :2]
-    leg = dest - plan.start[..., :2]
-    length2 = np.einsum("...k,...k->...", leg, leg)
-    along = np.einsum("...k,...k->...", state.pos[..., :2] - plan.start[..., :2], leg)
-    done: BoolArray = (state.kind == MANNED) & (length2 > 0) & (along >= length2)
+    along = np.einsum("...k,...k->...", state.pos[..., :2] - fin.start, fin.leg)
+    done: BoolArray = (state.kind == MANNED) & (fin.length2 > 0) & (along >= fin.length2)
     return done
 
 
@@ -257,6 +270,7 @@ def simulate(
     # the compiled scan finds its own pairs
     saa_pairs = None if compiled else _SaaPairs(state, _equipped(state, params), params)
     envelope = _envelope(state, params)
+    finish = _Finish.of(plan)
     uas = state.kind == UAS
     manned = state.kind == MANNED
     rec_every = max(1, round(recorder.every_s / dt)) if recorder is not None else 0
@@ -301,7 +315,7 @@ def simulate(
         )
         uas_done = reached & uas & prev.active
         wp_index = np.where(uas & prev.active, wp_index, state.wp_index)
-        gone = _outside_box(state, params) | uas_done | _finished_manned(state, plan)
+        gone = _outside_box(state, params) | uas_done | _finished_manned(state, finish)
         state = state.replace(wp_index=wp_index, active=state.active & ~gone)
         latched = np.where(state.active, latched, -1)
         c3 = time.perf_counter()
