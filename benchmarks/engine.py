@@ -33,6 +33,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -121,13 +122,8 @@ def build_hasim_inputs(traffic: Traffic) -> tuple[AircraftState, FlightPlan]:
 def sim_params(span_s: float, kernels: str = "numpy") -> SimParams:
     """MVP on every aircraft, BlueSky's CD zone and look-ahead, dt = 1 s."""
     saa = SaaParams(resolver="mvp", lookahead_s=300.0, r_h_m=nm_to_m(5.0), r_v_m=ft_to_m(1000.0))
-    return SimParams(
-        duration_s=span_s,
-        dt_s=1.0,
-        saa_equipped="all",
-        saa=saa,
-        kernels=kernels,  # type: ignore[arg-type]  # "numpy" or "compiled" (argparse choices)
-    )
+    kind: Literal["numpy", "compiled"] = "compiled" if kernels == "compiled" else "numpy"
+    return SimParams(duration_s=span_s, dt_s=1.0, saa_equipped="all", saa=saa, kernels=kind)
 
 
 class HasimBench:

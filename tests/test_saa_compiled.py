@@ -21,8 +21,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import hasim.saa
-from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan, heading_pitch_to_velocity
+from conftest import make_plan, make_state
+from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan
 from hasim.io import UserError
 from hasim.kernels import kernels_available
 from hasim.pilots.base import PilotSet
@@ -33,7 +33,7 @@ from hasim.saa.detection import sense_and_avoid, sense_and_avoid_compiled
 from hasim.saa.registry import resolver_from_params
 from hasim.sim.engine import simulate
 from hasim.sim.params import SimParams
-from hasim.units import FT, NM
+from hasim.units import FT, KT, NM
 
 pytest.importorskip("numba")
 
@@ -168,23 +168,15 @@ def _crowd(n: int, seed: int, uas_every: int = 0) -> tuple[AircraftState, Flight
     pos = np.stack(
         [rng.uniform(-300e3, 300e3, n), rng.uniform(-150e3, 150e3, n),
          rng.uniform(10000, 45000, n) * FT], -1,
-    )[None]  # fmt: skip
-    spd = (rng.uniform(150, 550, n) * 0.514444)[None]
-    psi = rng.uniform(0, 2 * math.pi, n)[None]
-    th = np.zeros_like(psi)
-    kind = np.full((1, n), MANNED, np.int8)
-    if uas_every:
-        kind[0, ::uas_every] = UAS
-    vel = heading_pitch_to_velocity(spd, psi, th)
-    state = AircraftState(
-        t=0.0, pos=pos, vel=vel, speed=spd, psi=psi, theta=th, psi_cmd=psi.copy(),
-        theta_cmd=th.copy(), vel_cmd=vel.copy(), kind=kind, active=np.ones((1, n), bool),
-        wp_index=np.zeros((1, n), np.int64), level=np.where(kind == UAS, -1, 0).astype(np.int8),
     )  # fmt: skip
-    far = pos + vel / spd[..., None] * 1e7
-    plan = FlightPlan(start=pos.copy(), waypoints=far[:, :, None, :],
-                      n_waypoints=np.ones((1, n), np.int64))  # fmt: skip
-    return state, plan
+    spd = rng.uniform(150, 550, n) * KT
+    psi = rng.uniform(0, 2 * math.pi, n)
+    kind = np.full(n, MANNED, np.int8)
+    if uas_every:
+        kind[::uas_every] = UAS
+    state = make_state(pos, spd, psi, kind=kind)
+    far = state.pos[0] + state.vel[0] / spd[:, None] * 1e7
+    return state, make_plan(state, [[list(p)] for p in far])
 
 
 @pytest.mark.parametrize(
@@ -209,9 +201,7 @@ def test_engine_runs_agree_for_600_steps(resolver: str, equipped: str, uas_every
 
 
 def test_missing_numba_is_a_one_line_user_error(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(compiled, "_module", None)
     monkeypatch.delitem(sys.modules, "hasim.saa.scan_kernel", raising=False)
-    monkeypatch.delattr(hasim.saa, "scan_kernel", raising=False)
     monkeypatch.setitem(sys.modules, "numba", None)  # import numba -> ImportError
     assert not kernels_available()
     b = _one_world([[0, 0, 5000], [20e3, 0, 5000]], [[200, 0, 0], [-200, 0, 0]])
@@ -278,11 +268,9 @@ def test_cli_run_without_numba_exits_2_with_one_line(
     text = example_path("head_on").read_text()
     scen = tmp_path / "k.toml"
     scen.write_text(text.replace("[sim]\n", '[sim]\nkernels = "compiled"\n', 1))
-    monkeypatch.setattr(compiled, "_module", None)
     monkeypatch.delitem(sys.modules, "hasim.saa.scan_kernel", raising=False)
     monkeypatch.delitem(sys.modules, "hasim.sim.metrics_kernel", raising=False)
     monkeypatch.delitem(sys.modules, "hasim.dynamics.dynamics_kernel", raising=False)
-    monkeypatch.delattr(hasim.saa, "scan_kernel", raising=False)
     monkeypatch.setitem(sys.modules, "numba", None)
     with pytest.raises(SystemExit) as ex:
         main(["run", str(scen), "--out", str(tmp_path / "out")])

@@ -12,9 +12,11 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+import numpy as np
+
 from hasim.io import UserError
 
-__all__ = ["NumbaMissingError", "import_kernels", "kernels_available"]
+__all__ = ["NumbaMissingError", "as_contiguous", "import_kernels", "kernels_available"]
 
 
 class NumbaMissingError(UserError, ImportError):
@@ -44,3 +46,9 @@ def import_kernels(module: str) -> Any:
         raise NumbaMissingError(
             'kernels = "compiled" needs numba: pip install "hasim[kernels]" (or use "numpy")'
         ) from None
+
+
+def as_contiguous(dtype: type, *arrays: Any) -> list[np.ndarray]:
+    """The arrays as C-contiguous ``dtype`` arrays (the layout the kernels compile for;
+    arrays that already are come back as they are, without a copy)."""
+    return [np.ascontiguousarray(a, dtype=dtype) for a in arrays]

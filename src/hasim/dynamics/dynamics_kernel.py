@@ -1,11 +1,11 @@
 """numba kernel of :func:`hasim.dynamics.integrate.step_dynamics` (``kernels = "compiled"``).
 
-Imported only through :func:`hasim.kernels.import_kernels`. It repeats the
-reference's arithmetic operation by operation: the lags' factors ``exp(-t / tau)``
-are computed by the caller with numpy (numba's ``exp`` is libm's, which differs from
-numpy's in the last bit for some arguments), sine, cosine and ``np.mod`` are the same
-functions in both, and the UAS heading and pitch (``arctan2``, ``hypot``) are left to
-numpy. ``tests/test_dynamics_compiled.py`` checks that both paths give the same bits.
+Imported only through :func:`hasim.kernels.import_kernels`. It repeats the reference's
+arithmetic operation by operation. The lags' factors ``exp(-t / tau)`` are computed by
+the caller with numpy, and the UAS heading and pitch are left to numpy: numba's exp and
+arctan2 differ from numpy's in the last bit for some arguments, while sine, cosine and
+``np.mod`` give the same bits in both (``benchmarks/kernel_functions.py``).
+``tests/test_dynamics_compiled.py`` checks that both paths give the same bits.
 """
 
 from __future__ import annotations

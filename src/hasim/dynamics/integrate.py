@@ -180,21 +180,18 @@ def _step_compiled(
     v_c: FloatArray,
 ) -> tuple[AircraftState, BoolArray]:
     """:func:`step_dynamics` through the compiled kernel (bit for bit the same)."""
-    from hasim.kernels import import_kernels
+    from hasim.kernels import as_contiguous, import_kernels
 
     kern = import_kernels("hasim.dynamics.dynamics_kernel")
     tau, tau_u = params.manned_tau_s, params.uas_tau_s
-    k_half = float(np.exp(-(0.5 * dt) / tau))  # the reference's numpy exp, not libm's
+    k_half = float(np.exp(-(0.5 * dt) / tau))  # numpy's exp, not numba's (another rounding)
     k_full = float(np.exp(-dt / tau))
     k_u = float(np.exp(-dt / tau_u))
-    f64 = np.float64
+    s = state
     pos, vel, psi, theta, theta_cmd, vel_cmd, v_u, clipped = kern.step(
-        np.ascontiguousarray(state.pos, f64), np.ascontiguousarray(state.vel, f64),
-        np.ascontiguousarray(state.speed, f64), np.ascontiguousarray(state.psi, f64),
-        np.ascontiguousarray(state.theta, f64), np.ascontiguousarray(state.kind),
-        np.ascontiguousarray(state.active), np.ascontiguousarray(psi_c, f64),
-        np.ascontiguousarray(th_c, f64), np.ascontiguousarray(v_c, f64),
-        np.ascontiguousarray(state.theta_cmd, f64), np.ascontiguousarray(state.vel_cmd, f64),
+        *as_contiguous(np.float64, s.pos, s.vel, s.speed, s.psi, s.theta),
+        *as_contiguous(np.int8, s.kind), *as_contiguous(np.bool_, s.active),
+        *as_contiguous(np.float64, psi_c, th_c, v_c, s.theta_cmd, s.vel_cmd),
         k_half, k_full, float(dt), k_u, float(tau_u), float(params.floor_m),
         float(params.ceiling_m),
     )  # fmt: skip

@@ -56,6 +56,7 @@ from hasim.units import deg_to_rad, nm_to_m
 
 __all__ = [
     "DEFAULT_GOAL_ANGLE_RAD",
+    "LEARNED_LEVELS",
     "NAV_RULES",
     "Level0Policy",
     "LevelKPolicy",
@@ -70,6 +71,8 @@ __all__ = [
 ]
 
 
+LEARNED_LEVELS: tuple[int, ...] = (1, 2, 3)
+"""Levels a learned (NFQ) policy can have: 1 and 2 ship, 3 is trainable (docs/pilots.md)."""
 NavRule = Literal["off", "destination", "clearance"]
 """What a pilot flies where its network does not decide (module docstring)."""
 NAV_RULES: tuple[str, ...] = ("off", "destination", "clearance")
@@ -213,7 +216,7 @@ class LevelKPolicy:
         goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD,
         nav_rule: NavRule | bool = "off",
     ) -> None:
-        if level not in (1, 2, 3):
+        if level not in LEARNED_LEVELS:
             raise ValueError(f"level-k: a learned policy has level 1, 2 or 3, got {level}")
         if encoding not in ("sign", "continuous"):
             raise ValueError(f"level-k: unknown encoding mode {encoding!r}")

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from hasim.pilots.encoding import OBSERVATION_SPEC_VERSION
-from hasim.pilots.levelk import Level0Policy, LevelKPolicy, obs_params_for
+from hasim.pilots.levelk import LEARNED_LEVELS, Level0Policy, LevelKPolicy, obs_params_for
 from hasim.pilots.mlp import load_q, save_q, sidecar_path
 from hasim.units import m_to_nm
 
@@ -50,7 +50,7 @@ POLICY_FORMAT: str = "hasim-levelk/1"
 """Tag of a level-k policy sidecar (``meta["policy_format"]``)."""
 SHIPPED_LEVELS: tuple[int, ...] = (1, 2)
 """Levels with a shipped policy."""
-TRAINABLE_LEVELS: tuple[int, ...] = (1, 2, 3)
+TRAINABLE_LEVELS: tuple[int, ...] = LEARNED_LEVELS
 """Levels ``hasim train`` makes: level 3 (the best response to level 2) is not shipped
 (docs/pilots.md, "Level 3: tried, not shipped")."""
 SHIPPED_HORIZONS_NM: tuple[float, ...] = (5.0, 7.5, 10.0)

@@ -38,26 +38,16 @@ numba is imported on the first call only (it is the ``kernels`` extra); the kern
 
 from __future__ import annotations
 
-import threading
-from typing import Any
-
 import numpy as np
 
+from hasim.kernels import as_contiguous as _as
 from hasim.kernels import import_kernels
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["pick_grid", "scan_conflicts"]
 
-_lock = threading.Lock()
-_module: Any = None
-
-
-def _kernels() -> Any:
-    global _module
-    with _lock:
-        if _module is None:
-            _module = import_kernels("hasim.saa.scan_kernel")
-        return _module
+_KERNELS = "hasim.saa.scan_kernel"
+"""The module of the kernels (imported by :func:`hasim.kernels.import_kernels`)."""
 
 
 def scan_conflicts(
@@ -93,17 +83,10 @@ def scan_conflicts(
     Raises:
         hasim.kernels.NumbaMissingError: numba is not installed.
     """
-    out: tuple[IntArray, BoolArray, IntArray, IntArray] = _kernels().scan(
-        np.ascontiguousarray(pos_s, dtype=np.float64),
-        np.ascontiguousarray(vel_s, dtype=np.float64),
-        np.ascontiguousarray(plan_s, dtype=np.float64),
-        np.ascontiguousarray(equipped, dtype=np.bool_),
-        np.ascontiguousarray(active, dtype=np.bool_),
-        np.ascontiguousarray(latched, dtype=np.int64),
-        float(radius_m),
-        float(hold_radius_m),
-        float(lookahead_s),
-    )
+    out: tuple[IntArray, BoolArray, IntArray, IntArray] = import_kernels(_KERNELS).scan(
+        *_as(np.float64, pos_s, vel_s, plan_s), *_as(np.bool_, equipped, active),
+        *_as(np.int64, latched), float(radius_m), float(hold_radius_m), float(lookahead_s),
+    )  # fmt: skip
     return out
 
 
@@ -133,13 +116,7 @@ def pick_grid(
     Raises:
         hasim.kernels.NumbaMissingError: numba is not installed.
     """
-    out: IntArray = _kernels().pick(
-        np.ascontiguousarray(cand, dtype=np.float64),
-        np.ascontiguousarray(cand_s, dtype=np.float64),
-        np.ascontiguousarray(v_ideal, dtype=np.float64),
-        np.ascontiguousarray(r_s, dtype=np.float64),
-        np.ascontiguousarray(v_int_s, dtype=np.float64),
-        float(radius),
-        float(lookahead_s),
+    out: IntArray = import_kernels(_KERNELS).pick(
+        *_as(np.float64, cand, cand_s, v_ideal, r_s, v_int_s), float(radius), float(lookahead_s)
     )
     return out

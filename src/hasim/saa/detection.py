@@ -310,15 +310,9 @@ def resolve_chosen(
     v_res = resolver.resolve(r, base, v_int, params.hold_radius_m, np.asarray(speed)[cw, ci])
     v_real = from_sphere_space(v_res, k)
     if envelope is not None:
-        rows_env = Envelope(
-            envelope.speed_min[cw, ci],
-            envelope.speed_max[cw, ci],
-            envelope.vz_min[cw, ci],
-            envelope.vz_max[cw, ci],
-        )
         v_real = feasible_command(
-            v_real, r, v_int, k, params.hold_radius_m, params.lookahead_s, rows_env,
-            compiled=compiled,
+            v_real, r, v_int, k, params.hold_radius_m, params.lookahead_s,
+            envelope.take((cw, ci)), compiled=compiled,
         )  # fmt: skip
     v_cmd.reshape(-1, 3)[cw * n_n + ci] = v_real
     return v_cmd

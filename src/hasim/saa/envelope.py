@@ -50,8 +50,8 @@ class Envelope:
     vz_min: FloatArray
     vz_max: FloatArray
 
-    def take(self, rows: np.ndarray) -> Envelope:
-        """The envelope of a subset of rows."""
+    def take(self, rows: np.ndarray | tuple[np.ndarray, ...]) -> Envelope:
+        """The envelope of a subset of rows (an index array, or a tuple of them)."""
         return Envelope(
             self.speed_min[rows], self.speed_max[rows], self.vz_min[rows], self.vz_max[rows]
         )

@@ -27,8 +27,8 @@ def dot3(ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> fl
     """``np.einsum("...k,...k->...", a, b)`` of one row, in numpy's order.
 
     numpy 2.4's einsum sums a contiguous 3-term dot product as ``(x + z) + y``
-    (measured: bit-identical on 2e5 random rows, where ``(x + y) + z`` differs for 30%);
-    ``tests/test_saa_compiled.py`` checks it against numpy.
+    (``benchmarks/kernel_functions.py`` measures it; ``tests/test_saa_compiled.py``
+    checks it against numpy).
     """
     out: float = (ax * bx + az * bz) + ay * by
     return out

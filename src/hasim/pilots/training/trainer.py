@@ -39,6 +39,7 @@ from hasim.pilots.base import PilotPolicy
 from hasim.pilots.encoding import INPUT_DIM, STATE_DIM, EncodingMode
 from hasim.pilots.levelk import (
     DEFAULT_GOAL_ANGLE_RAD,
+    LEARNED_LEVELS,
     Level0Policy,
     LevelKPolicy,
     NavRule,
@@ -175,7 +176,7 @@ class TrainingConfig:
     encounters: EncounterParams = field(default_factory=EncounterParams)
 
     def __post_init__(self) -> None:
-        if self.level not in (1, 2, 3):
+        if self.level not in LEARNED_LEVELS:
             raise ValueError(f"train: level must be 1, 2 or 3, got {self.level}")
         if self.rounds < 1 or self.episodes_per_round < 1 or self.iterations_per_round < 1:
             raise ValueError("train: rounds, episodes_per_round, iterations_per_round >= 1")
