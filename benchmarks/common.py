@@ -25,6 +25,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -38,6 +39,7 @@ __all__ = [
     "Traffic",
     "default_bench_sim_path",
     "encounter_args",
+    "encounter_rows",
     "generate_traffic",
     "median",
     "read_traffic_csv",
@@ -243,3 +245,21 @@ def encounter_args(doc: str, argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--seed", type=int, default=DEV_SEED, help="encounter seed")
     ap.add_argument("--horizon-nm", type=float, default=10.0, help="distance horizon, nm")
     return ap.parse_args(argv)
+
+
+def encounter_rows(
+    n: int, seed: int, horizon_nm: float, pairings: Sequence[str], factory: Any = None
+) -> dict[str, Any]:
+    """The encounter study's summary rows (pairing -> figures) at one horizon.
+
+    ``factory`` maps a pilot spec to a policy (default: the registry's shipped ones).
+    """
+    from hasim.studies.encounters.study import EncounterStudyConfig, run_encounter_study
+    from hasim.studies.encounters.summary import study_summary
+
+    cfg = EncounterStudyConfig(n=n, horizons_nm=(horizon_nm,), pairings=tuple(pairings),
+                               seed=seed)  # fmt: skip
+    rows: dict[str, Any] = study_summary(run_encounter_study(cfg, factory))["results"][
+        f"{horizon_nm:g}"
+    ]
+    return rows

@@ -16,11 +16,9 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from common import encounter_args
+from common import encounter_args, encounter_rows
 from hasim.pilots.dynamic import CAUTIOUS_PRIOR, UNIFORM_PRIOR, DynamicLevelK
 from hasim.pilots.registry import PilotSpec, level_policy_for
-from hasim.studies.encounters.study import EncounterStudyConfig, run_encounter_study
-from hasim.studies.encounters.summary import study_summary
 
 RULES: dict[str, dict[str, Any]] = {
     "belief (default)": {},
@@ -58,14 +56,12 @@ def main(argv: list[str] | None = None) -> int:
     args = encounter_args(__doc__, argv)
     h = float(args.horizon_nm)
     print(f"# {args.n} encounters, seed {args.seed}, {h:g} nm (cautious prior {CAUTIOUS_PRIOR})")
-    cfg = EncounterStudyConfig(n=args.n, horizons_nm=(h,), pairings=STATIC, seed=args.seed)
-    static = study_summary(run_encounter_study(cfg))["results"][f"{h:g}"]
+    static = encounter_rows(args.n, args.seed, h, STATIC)
     print("static: " + ", ".join(f"{p} {100 * static[p]['los_rate']:.2f}%" for p in STATIC))
     print("| rule | " + " | ".join(DYNAMIC) + " | pooled D1vL1 + D2vL2 |")
     print("|---|" + "---|" * (len(DYNAMIC) + 1))
     for name, rule in RULES.items():
-        cfg = EncounterStudyConfig(n=args.n, horizons_nm=(h,), pairings=DYNAMIC, seed=args.seed)
-        res = study_summary(run_encounter_study(cfg, factory_for(rule)))["results"][f"{h:g}"]
+        res = encounter_rows(args.n, args.seed, h, DYNAMIC, factory_for(rule))
         pooled = (res["D1vL1"]["los_count"] + res["D2vL2"]["los_count"]) / (2 * args.n)
         cells = " | ".join(f"{100 * res[p]['los_rate']:.2f}%" for p in DYNAMIC)
         print(f"| {name} | {cells} | {100 * pooled:.2f}% |")

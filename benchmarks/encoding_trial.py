@@ -23,13 +23,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from common import encounter_rows
 from hasim.pilots.levelk import Level0Policy, obs_params_for
 from hasim.pilots.policy_store import load_policy_file, policy_filename
 from hasim.pilots.training.blas import limit_blas_threads
 from hasim.pilots.training.evaluate import EVAL_SEED
 from hasim.pilots.training.jobs import shipped_config, train_and_save
-from hasim.studies.encounters.study import EncounterStudyConfig, run_encounter_study
-from hasim.studies.encounters.summary import study_summary
 
 
 def evaluate(path: Path, n: int) -> dict[str, Any]:
@@ -39,10 +38,7 @@ def evaluate(path: Path, n: int) -> dict[str, Any]:
     def factory(spec: Any) -> Any:
         return Level0Policy(obs_params_for(10.0)) if spec.name == "level0" else policy
 
-    cfg = EncounterStudyConfig(n=n, horizons_nm=(10.0,), pairings=("L1vL0", "L1vL1"),
-                               seed=EVAL_SEED)  # fmt: skip
-    rows: dict[str, Any] = study_summary(run_encounter_study(cfg, factory))["results"]["10"]
-    return rows
+    return encounter_rows(n, EVAL_SEED, 10.0, ("L1vL0", "L1vL1"), factory)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -23,24 +23,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from common import DEV_SEED
+from common import DEV_SEED, encounter_rows
 from hasim.pilots.dynamic import DynamicLevelK, Reply
 from hasim.pilots.levelk import LevelKPolicy
 from hasim.pilots.policy_store import load_policy, load_policy_file, policy_filename
 from hasim.pilots.registry import PilotSpec, level_policy_for
 from hasim.pilots.training.blas import limit_blas_threads
 from hasim.pilots.training.jobs import shipped_config, train_and_save
-from hasim.studies.encounters.study import EncounterStudyConfig, run_encounter_study
-from hasim.studies.encounters.summary import study_summary
 
 DYNAMIC = ("D1vL1", "D2vL2", "D1vD1", "D2vD2", "D2vL1", "D1vL2")
-
-
-def rates(n: int, seed: int, h: float, pairings: tuple[str, ...], make: Any) -> dict[str, Any]:
-    """The summary rows of ``pairings`` at horizon ``h`` with the pilot factory ``make``."""
-    cfg = EncounterStudyConfig(n=n, horizons_nm=(h,), pairings=pairings, seed=seed)
-    rows: dict[str, Any] = study_summary(run_encounter_study(cfg, make))["results"][f"{h:g}"]
-    return rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,8 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     def as_level3(spec: PilotSpec) -> Any:  # "L1vL2" flown with level 3 as pilot A
         return l3 if spec.name == "level1" else spec.build()
 
-    l1 = rates(args.n, args.seed, h, ("L1vL2",), None)["L1vL2"]
-    l3r = rates(args.n, args.seed, h, ("L1vL2",), as_level3)["L1vL2"]
+    l1 = encounter_rows(args.n, args.seed, h, ("L1vL2",), None)["L1vL2"]
+    l3r = encounter_rows(args.n, args.seed, h, ("L1vL2",), as_level3)["L1vL2"]
     print(f"static replies to a level-2 intruder: L1 vs L2 {100 * l1['los_rate']:.2f}%, "
           f"L3 vs L2 {100 * l3r['los_rate']:.2f}%")  # fmt: skip
     print("| reply | " + " | ".join(DYNAMIC) + " | pooled D1vL1 + D2vL2 |")
@@ -85,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
             pol[3] = l3
             return DynamicLevelK(int(spec.base_level or 1), pol, reply=reply)
 
-        res = rates(args.n, args.seed, h, DYNAMIC, make)
+        res = encounter_rows(args.n, args.seed, h, DYNAMIC, make)
         pooled = (res["D1vL1"]["los_count"] + res["D2vL2"]["los_count"]) / (2 * args.n)
         cells = " | ".join(f"{100 * res[p]['los_rate']:.2f}%" for p in DYNAMIC)
         print(f"| {reply} | {cells} | {100 * pooled:.2f}% |")
