@@ -2,7 +2,8 @@
 
 Runs the responsibility study (paper IV-B: {manned, shared, uas} x {SAA1, SAA2, MVP} x
 seeds, 191 aircraft, trained pilots, through the study runner with ``--n-jobs``
-workers) into a temporary directory once per kernel path (``--kernels``), and counts
+workers) into a temporary directory once per kernel path (``--kernels``) and per
+batch size (``--batch``: worlds per engine call, ``auto`` the runner's choice), and counts
 the simulated seconds of its runs. BlueSky cannot fly our pilots, so its figure is the
 time its CD&R engine needs for the same simulated seconds at N = 191: the
 sim-s/wall-s of bench_sim.py (CSTATEBASED + MVP, 191 aircraft of the engine benchmark's
@@ -14,7 +15,7 @@ quarter-hour subset.
 ::
 
     .venv/bin/python benchmarks/study.py [--seeds 0-2] [--kernels compiled numpy]
-        [--n-jobs 2] [--no-bluesky]
+        [--batch auto 1] [--n-jobs 2] [--no-bluesky]
 """
 
 from __future__ import annotations
@@ -58,6 +59,12 @@ def main() -> None:
         choices=("compiled", "numpy"),
         default=["compiled", "numpy"] if kernels_available() else ["numpy"],
     )
+    ap.add_argument(
+        "--batch",
+        nargs="+",
+        default=["auto", "1"],
+        help="worlds per engine call, each measured: auto (the runner's choice) or a number",
+    )
     ap.add_argument("--n-jobs", type=int, default=2)
     ap.add_argument("--no-bluesky", action="store_true")
     ap.add_argument("--bluesky-python", type=Path, default=Path("/work/bsvenv/bin/python"))
@@ -73,15 +80,20 @@ def main() -> None:
         f"# responsibility study: {n_runs} runs, seeds {args.seeds}, {sim_s:.0f} simulated s "
         f"of 191 aircraft; n_jobs {args.n_jobs}; load avg {load} on {cpus} CPUs"
     )
-    walls: dict[str, float] = {}
+    walls: dict[tuple[str, str], float] = {}
     for k in args.kernels:
-        with tempfile.TemporaryDirectory(prefix="hasim-study-bench-") as tmp:
-            t0 = time.perf_counter()
-            run_responsibility_study(Path(tmp) / "study", seeds=seeds, base={**base, "kernels": k},
-                                     n_jobs=args.n_jobs)  # fmt: skip
-            walls[k] = time.perf_counter() - t0
-        print(f"hasim   : {walls[k]:.1f} s wall (kernels {k}; {sim_s / walls[k]:.0f} simulated s "
-              f"per wall s over {args.n_jobs} workers)", flush=True)  # fmt: skip
+        for b in args.batch:
+            batch = None if b == "auto" else int(b)
+            with tempfile.TemporaryDirectory(prefix="hasim-study-bench-") as tmp:
+                t0 = time.perf_counter()
+                run_responsibility_study(
+                    Path(tmp) / "study", seeds=seeds, base={**base, "kernels": k},
+                    n_jobs=args.n_jobs, batch=batch,
+                )  # fmt: skip
+                walls[k, b] = time.perf_counter() - t0
+            print(f"hasim   : {walls[k, b]:.1f} s wall (kernels {k}, batch {b}; "
+                  f"{sim_s / walls[k, b]:.0f} simulated s per wall s over {args.n_jobs} "
+                  "workers)", flush=True)  # fmt: skip
     bs_rate = math.nan
     if not args.no_bluesky:
         with tempfile.TemporaryDirectory(prefix="hasim-study-bench-bs-") as tmp:
@@ -94,15 +106,17 @@ def main() -> None:
                   f"-> {sim_s / bs_rate:.0f} s for the study's simulated time")  # fmt: skip
         else:
             print(f"BlueSky : failed ({bs.note})")
-    head = args.kernels[0]
+    head = (args.kernels[0], args.batch[0])
     if math.isfinite(bs_rate):
         ratio = (sim_s / bs_rate) / walls[head]
         verdict = "MET" if ratio >= 10 else "NOT met"
         per = ratio / args.n_jobs
-        print(f"ratio   : {ratio:.1f}x (kernels {head}; aim >= 10x: {verdict}); {per:.1f}x per "
-              f"hasim worker against BlueSky's one process")  # fmt: skip
-    for k in args.kernels[1:]:
-        print(f"  {k:<6}: {walls[k] / walls[head]:.2f}x the {head} wall time")
+        print(f"ratio   : {ratio:.1f}x (kernels {head[0]}, batch {head[1]}; aim >= 10x: "
+              f"{verdict}); {per:.1f}x per hasim worker against BlueSky's one process")  # fmt: skip
+    for (k, b), wall in walls.items():
+        if (k, b) != head:
+            print(f"  kernels {k}, batch {b}: {wall / walls[head]:.2f}x the wall time of "
+                  f"kernels {head[0]}, batch {head[1]}")  # fmt: skip
 
 
 if __name__ == "__main__":

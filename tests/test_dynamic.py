@@ -59,7 +59,7 @@ class RulePolicy:
         self.on_conflict = on_conflict
         self.calls: list[float] = []
 
-    def act_from_obs(self, obs: Observation) -> Int8Array:
+    def act_from_obs(self, obs: Observation, *, per_world: bool = False) -> Int8Array:
         self.calls.append(float(obs.range_m.sum()))
         return np.where(obs.status == 1, self.on_conflict, STRAIGHT).astype(np.int8)
 
@@ -78,7 +78,7 @@ class QPolicy:
         self.level = level
         self.q = QFunction(MLP(rng=np.random.default_rng(seed)), Scaling.identity(15))
 
-    def act_from_obs(self, obs: Observation) -> Int8Array:
+    def act_from_obs(self, obs: Observation, *, per_world: bool = False) -> Int8Array:
         q = self.q.value(encode_all_actions(obs))
         out: Int8Array = np.where(obs.status == 1, np.argmax(q, axis=-1), STRAIGHT).astype(np.int8)
         return out

@@ -50,7 +50,7 @@ class Rule:
         self.obs_params = ObservationParams(horizon_m=nm_to_m(horizon_nm))
         self.on_conflict = (STRAIGHT, RIGHT, UP)[level]
 
-    def act_from_obs(self, obs: Observation) -> Int8Array:
+    def act_from_obs(self, obs: Observation, *, per_world: bool = False) -> Int8Array:
         return np.where(obs.status == 1, self.on_conflict, STRAIGHT).astype(np.int8)
 
     def reset(self, state: AircraftState) -> None:

@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
+import hasim.runner.batching as batching
 import hasim.runner.runs as runs
 from hasim.cli import results as results_cli
 from hasim.cli import sweep as sweep_cli
@@ -192,7 +194,16 @@ def test_failed_run_is_recorded_and_sweep_goes_on(
             raise FloatingPointError("injected failure in the engine")
         return real(c, seed, trajectory_path)
 
-    monkeypatch.setattr(runs, "simulate_config", flaky)  # n_jobs=1: runs in this process
+    real_batch = batching.simulate_configs
+
+    def flaky_batch(c: ScenarioConfig, seeds: Sequence[int]) -> list[dict[str, Any]]:
+        if 1 in seeds and c.saa.resolver == "mujumdar":  # the batch fails as a whole...
+            raise FloatingPointError("injected failure in the engine")
+        return real_batch(c, seeds)
+
+    # n_jobs=1: runs in this process; ...and its runs are retried one by one
+    monkeypatch.setattr(runs, "simulate_config", flaky)
+    monkeypatch.setattr(batching, "simulate_configs", flaky_batch)
     out = tmp_path / "study"
     sets = {"saa.resolver": ["fasano", "mujumdar"]}
     s = run_sweep(cfg, sets, [0, 1, 2], out, n_jobs=1)
@@ -214,6 +225,7 @@ def test_failed_run_is_recorded_and_sweep_goes_on(
     ]
     # A rerun skips the five complete runs and retries the failed one.
     monkeypatch.setattr(runs, "simulate_config", real)
+    monkeypatch.setattr(batching, "simulate_configs", real_batch)
     s2 = run_sweep(cfg, sets, [0, 1, 2], out, n_jobs=1)
     assert (s2.n_skipped, s2.n_done, s2.n_failed) == (5, 1, 0)
     assert not any((out / "failed").iterdir())

@@ -30,7 +30,7 @@ import typer
 from rich.console import Console
 
 from hasim.cli.common import EXIT_ABORTED, SweepBar, fail, print_study_summary
-from hasim.cli.options import DOCS_DIR, DocsDirOption, WriteDocsOption
+from hasim.cli.options import DOCS_DIR, BatchOption, DocsDirOption, WriteDocsOption
 from hasim.io import UserError
 from hasim.runner.backends import BACKENDS
 from hasim.runner.sweep import SweepAborted, SweepError, parse_seeds
@@ -93,6 +93,7 @@ def responsibility_command(
     n_jobs: Annotated[
         int | None, typer.Option("--n-jobs", "-j", help="Local workers (default: all cores).")
     ] = None,
+    batch: BatchOption = None,
     quick: Annotated[bool, typer.Option("--quick", help="Small version for tests and CI.")] = False,
     trajectories: Annotated[
         bool, typer.Option("--trajectories", help="Also write each run's trajectories.")
@@ -124,6 +125,7 @@ def responsibility_command(
                 backend=backend,
                 scheduler=scheduler,
                 n_jobs=n_jobs,
+                batch=batch,
                 trajectories=trajectories,
                 force=force,
                 observer=bar,

@@ -18,6 +18,7 @@ import typer
 from rich.console import Console
 
 from hasim.cli.common import EXIT_ABORTED, SweepBar, fail, print_study_summary
+from hasim.cli.options import BatchOption
 from hasim.io import UserError
 from hasim.runner.backends import BACKENDS
 from hasim.runner.sweep import (
@@ -56,6 +57,7 @@ def sweep_command(
     n_jobs: Annotated[
         int | None, typer.Option("--n-jobs", "-j", help="Local workers (default: all cores).")
     ] = None,
+    batch: BatchOption = None,
     duration_s: Annotated[
         float | None, typer.Option("--duration-s", help="Override [sim] duration_s.")
     ] = None,
@@ -94,6 +96,7 @@ def sweep_command(
                 backend,
                 scheduler=scheduler,
                 n_jobs=n_jobs,
+                batch=batch,
                 duration_s=duration_s,
                 trajectories=trajectories,
                 details=details,

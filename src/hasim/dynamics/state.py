@@ -112,6 +112,17 @@ class AircraftState:
         """A copy with some fields replaced (the state itself is never mutated)."""
         return dataclasses.replace(self, **changes)
 
+    def world(self, w: int) -> AircraftState:
+        """World ``w`` alone (W = 1; copies)."""
+        return AircraftState(
+            self.t,
+            **{
+                f.name: getattr(self, f.name)[w : w + 1].copy()
+                for f in dataclasses.fields(self)
+                if f.name != "t"
+            },
+        )
+
     def validate(self) -> None:
         """Check shapes and finiteness; raise ``ValueError`` naming the field."""
         w, n = self.pos.shape[:2]

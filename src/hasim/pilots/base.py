@@ -28,6 +28,10 @@ class DecisionContext:
         rng: the run's random generator (the only source of randomness).
         cache: shared by every policy at one decision instant, so that policies with
             the same observation parameters observe once (see :meth:`observation`).
+        per_world: the worlds are independent runs batched in one call
+            (:func:`hasim.sim.engine.simulate_worlds`): a policy must give each world
+            the bits it would give that world alone (e.g. evaluate its network world
+            by world). False: the worlds are one study (Monte Carlo encounters).
     """
 
     state: AircraftState
@@ -36,6 +40,7 @@ class DecisionContext:
     prev_action: Int8Array
     rng: np.random.Generator
     cache: dict[Any, Any] = field(default_factory=dict)
+    per_world: bool = False
 
     def observation(self, params: ObservationParams) -> Observation:
         """The observation of every aircraft with ``params`` (computed once per instant)."""

@@ -142,8 +142,12 @@ class LevelActor(Protocol):
 
     level: int
 
-    def act_from_obs(self, obs: Observation) -> Int8Array:
-        """(W, N) action codes of every aircraft for ``obs`` (fields (W, N))."""
+    def act_from_obs(self, obs: Observation, *, per_world: bool = False) -> Int8Array:
+        """(W, N) action codes of every aircraft for ``obs`` (fields (W, N)).
+
+        ``per_world``: each world's actions independent of the other worlds' (the
+        :attr:`~hasim.pilots.base.DecisionContext.per_world` of the decision).
+        """
         ...
 
 
@@ -294,7 +298,11 @@ class DynamicLevelK:
         policy = self.policies[level]
         key = ("levelk-act", id(policy), self.obs_params)
         if key not in ctx.cache:
-            a = np.asarray(policy.act_from_obs(obs))
+            a = np.asarray(
+                policy.act_from_obs(obs, per_world=True)
+                if ctx.per_world
+                else policy.act_from_obs(obs)
+            )
             if a.shape != obs.status.shape:
                 raise ValueError(
                     f"level-{level} policy returned actions of shape {a.shape}, "

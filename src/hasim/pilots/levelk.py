@@ -29,6 +29,7 @@ probability proportional to ``exp(Q / T)`` from the run's generator.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any, Literal
 
@@ -51,7 +52,7 @@ from hasim.pilots.clearance import ClearanceParams, clearance_actions, clearance
 from hasim.pilots.encoding import EncodingMode, encode_all_actions
 from hasim.pilots.mlp import QFunction
 from hasim.pilots.observation import Observation, ObservationParams
-from hasim.types import BoolArray, FloatArray, Int8Array
+from hasim.types import BoolArray, FloatArray, Int8Array, IntArray
 from hasim.units import deg_to_rad, nm_to_m
 
 __all__ = [
@@ -166,6 +167,13 @@ def navigation_actions(obs: Observation) -> Int8Array:
     return out
 
 
+def _world_runs(world: IntArray) -> list[tuple[int, int]]:
+    """[start, stop) of each run of equal values of a sorted world index (``np.nonzero``)."""
+    cut = np.flatnonzero(world[1:] != world[:-1]) + 1
+    edges = [0, *cut.tolist(), int(world.size)]
+    return list(itertools.pairwise(edges))
+
+
 def obs_params_for(horizon_nm: float) -> ObservationParams:
     """The default observation parameters with distance horizon ``horizon_nm`` (nm)."""
     if not (math.isfinite(horizon_nm) and horizon_nm > 0):
@@ -255,7 +263,9 @@ class LevelKPolicy:
             self.q.value(encode_all_actions(obs, self.encoding)), self.transform
         )
 
-    def act_from_obs(self, obs: Observation, rng: np.random.Generator | None = None) -> Int8Array:
+    def act_from_obs(
+        self, obs: Observation, rng: np.random.Generator | None = None, *, per_world: bool = False
+    ) -> Int8Array:
         """Actions (...) int8 from observations: greedy, ties to the lowest action index.
 
         With a positive :attr:`temperature` the action is sampled from the softmax of
@@ -265,11 +275,13 @@ class LevelKPolicy:
         :func:`navigation_actions`; ``"clearance"``, those
         :func:`~hasim.pilots.clearance.clearance_mask` selects fly back to their
         clearance (:func:`~hasim.pilots.clearance.clearance_actions`). A greedy policy
-        runs the network only on the rows no rule decides (inactive rows: straight).
+        runs the network only on the rows no rule decides (inactive rows: straight),
+        world by world with ``per_world`` (see :meth:`_network`).
         """
         if self.temperature > 0.0:
             return self._rules(obs, self._choose(self.q_values(obs), rng))
-        return self._rules(obs, self._network(obs, self._network_rows(obs, obs.observer), rng))
+        rows = self._network_rows(obs, obs.observer)
+        return self._rules(obs, self._network(obs, rows, rng, per_world))
 
     def _network_rows(self, obs: Observation, rows: BoolArray) -> BoolArray:
         """``rows`` without the pilots a rule decides."""
@@ -282,14 +294,29 @@ class LevelKPolicy:
         return rows
 
     def _network(
-        self, obs: Observation, rows: BoolArray, rng: np.random.Generator | None
+        self,
+        obs: Observation,
+        rows: BoolArray,
+        rng: np.random.Generator | None,
+        per_world: bool = False,
     ) -> Int8Array:
-        """The network's actions on ``rows``; straight elsewhere."""
+        """The network's actions on ``rows``; straight elsewhere.
+
+        ``per_world``: evaluate the network world by world (``rows`` is (W, N)). A BLAS
+        matrix product does not give a row the same bits in every batch size, so
+        batched independent runs (:func:`hasim.sim.engine.simulate_worlds`) need it for
+        each world's actions to be those of its run alone. Off, one product for all rows
+        (Monte Carlo encounter batches, whose worlds are one study).
+        """
         out = np.full(rows.shape, STRAIGHT, dtype=np.int8)
         idx = np.nonzero(rows)
         if idx[0].size:
             x = encode_all_actions(obs, self.encoding)[idx]
-            out[idx] = self._choose(value_untransform(self.q.value(x), self.transform), rng)
+            if per_world:
+                qv = np.concatenate([self.q.value(x[a:b]) for a, b in _world_runs(idx[0])])
+            else:
+                qv = self.q.value(x)
+            out[idx] = self._choose(value_untransform(qv, self.transform), rng)
         return out
 
     def _rules(self, obs: Observation, act: Int8Array) -> Int8Array:
@@ -326,8 +353,8 @@ class LevelKPolicy:
         greedy results there equal :meth:`act_from_obs`.
         """
         obs = ctx.observation(self.obs_params)
-        out = self._network(obs, self._network_rows(obs, ctx.controlled), ctx.rng)
-        return self._rules(obs, out)
+        rows = self._network_rows(obs, ctx.controlled)
+        return self._rules(obs, self._network(obs, rows, ctx.rng, ctx.per_world))
 
     def __repr__(self) -> str:
         nm = self.horizon_m / nm_to_m(1.0)
@@ -357,7 +384,9 @@ class Level0Policy:
     def reset(self, state: AircraftState) -> None:
         """Level-0 has no memory."""
 
-    def act_from_obs(self, obs: Observation, rng: np.random.Generator | None = None) -> Int8Array:
+    def act_from_obs(
+        self, obs: Observation, rng: np.random.Generator | None = None, *, per_world: bool = False
+    ) -> Int8Array:
         """Always :data:`~hasim.pilots.actions.STRAIGHT`, shape of the observation fields."""
         return np.full(obs.status.shape, STRAIGHT, dtype=np.int8)
 

@@ -17,7 +17,9 @@ summary``. The id of such a run also hashes the kind name
 (``{"kind": ..., "config": ..., "seed": ..., "results_schema": ...}``); ids of
 ``"scenario"`` runs are unchanged. Kinds are found by name through
 :data:`RUN_KIND_TARGETS` (``"module:attribute"``, imported lazily, so a worker
-process finds a built-in kind without any set-up) or :func:`register_run_kind`.
+process finds a built-in kind without any set-up) or :func:`register_run_kind`. A
+kind that can also execute several seeds in one call is a
+:class:`hasim.runner.batching.BatchRunKind`.
 """
 
 from __future__ import annotations
@@ -76,7 +78,7 @@ RESERVED_COLUMNS: tuple[str, ...] = ("run_id", "seed")
 DEFAULT_KIND: str = "scenario"
 """Kind of a run that is one scenario config and a seed (:func:`simulate_config`)."""
 RUN_KIND_TARGETS: dict[str, str] = {
-    "airspace": "hasim.studies.airspace.run:AIRSPACE_RUN",
+    "airspace": "hasim.studies.airspace.batch:AIRSPACE_RUN",
 }
 """Built-in run kinds: name -> ``"module:attribute"`` of a :class:`RunKind` (lazy import)."""
 

@@ -24,9 +24,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
-import socket
-import traceback
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,8 +33,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from hasim.io import UserError
-from hasim.io.atomic import atomic_write_bytes, atomic_write_text
-from hasim.runner.backends import pin_threads
+from hasim.io.atomic import atomic_write_text
 from hasim.runner.runs import (
     DEFAULT_KIND,
     META_PARAMS,
@@ -45,9 +41,6 @@ from hasim.runner.runs import (
     RESULTS_SCHEMA_VERSION,
     RunSpec,
     canonical_json,
-    execute_run,
-    result_row,
-    row_table,
 )
 
 __all__ = [
@@ -61,7 +54,6 @@ __all__ = [
     "load_plan",
     "open_study",
     "parquet_bytes",
-    "run_task",
 ]
 
 STUDY_FORMAT: int = 1
@@ -343,53 +335,3 @@ def parquet_bytes(table: pa.Table) -> bytes:
     pq.write_table(table, sink)
     data: bytes = sink.getvalue().to_pybytes()
     return data
-
-
-def _discard(*paths: Path) -> None:
-    for p in paths:
-        with contextlib.suppress(OSError):
-            p.unlink(missing_ok=True)
-
-
-def run_task(
-    root: str, spec: RunSpec, trajectories: bool = False, details: bool = True
-) -> RunOutcome:
-    """Execute one run in a worker and write its files atomically; never raises an Exception.
-
-    Order: trajectories, details, then the row (the completion marker); on success
-    a stale ``failed/<id>.json`` is removed. On an exception the run's partial files
-    are removed and ``failed/<id>.json`` records the error.
-    """
-    pin_threads()
-    layout = StudyLayout(Path(root))
-    rid = spec.run_id
-    worker = f"{socket.gethostname()}:{os.getpid()}"
-    traj = layout.trajectory_file(rid) if trajectories else None
-    try:
-        summary = execute_run(spec, traj)
-        if details:
-            doc = {"run_id": rid, "seed": spec.seed, "params": spec.params, "summary": summary}
-            atomic_write_text(layout.details_file(rid), json.dumps(doc, allow_nan=False) + "\n")
-        table = row_table(result_row(spec, summary), list(spec.params))
-        atomic_write_bytes(layout.run_file(rid), parquet_bytes(table))
-    except Exception as exc:
-        _discard(layout.details_file(rid), *([traj] if traj is not None else []))
-        for d in layout.subdirs():  # this run's own temporary files (ids are unique)
-            _discard(*d.glob(f".{rid}.*.tmp"))
-        message = " ".join(str(exc).split()) or repr(exc)
-        error = f"{type(exc).__name__}: {message}"
-        record = {
-            "run_id": rid,
-            "seed": spec.seed,
-            "params": spec.params,
-            "error_type": type(exc).__name__,
-            "message": message,
-            "traceback": traceback.format_exc(),
-        }
-        try:
-            atomic_write_text(layout.failed_file(rid), json.dumps(record, indent=1) + "\n")
-        except OSError as write_exc:
-            error += f" (and failed/{rid}.json could not be written: {write_exc})"
-        return RunOutcome(rid, False, error, worker)
-    _discard(layout.failed_file(rid))
-    return RunOutcome(rid, True, None, worker)

@@ -22,6 +22,7 @@ from typing import Any, Protocol
 
 from hasim.io import UserError
 from hasim.runner.backends import backend_context, check_backend, map_unordered
+from hasim.runner.batching import auto_batch_size, plan_batches
 from hasim.runner.results import write_results
 from hasim.runner.runs import (
     RESERVED_COLUMNS,
@@ -37,8 +38,8 @@ from hasim.runner.study import (
     check_study_dir,
     complete_ids,
     open_study,
-    run_task,
 )
+from hasim.runner.tasks import run_batch_task
 from hasim.scenarios.loader import ScenarioError, apply_overrides, load_scenario
 from hasim.scenarios.schema import ScenarioConfig
 from hasim.scenarios.tomlw import resolved_config_toml
@@ -268,9 +269,9 @@ class StudySummary:
     plan: StudyPlan = field(repr=False)
 
 
-def _run_item(item: tuple[str, RunSpec, bool, bool]) -> RunOutcome:
-    """joblib task: one run (module level, so every backend's workers import it by name)."""
-    return run_task(*item)
+def _run_item(item: tuple[str, tuple[RunSpec, ...], bool, bool]) -> list[RunOutcome]:
+    """joblib task: a batch of runs (module level, so every backend's workers import it)."""
+    return run_batch_task(*item)
 
 
 def _base_config(scenario: ScenarioConfig | str | Path, duration_s: float | None) -> ScenarioConfig:
@@ -297,6 +298,7 @@ def run_sweep(
     details: bool = True,
     force: bool = False,
     observer: SweepObserver | None = None,
+    batch: int | None = None,
 ) -> StudySummary:
     """Run every (combination, seed) of a sweep into ``out_dir``, skipping completed runs.
 
@@ -314,6 +316,10 @@ def run_sweep(
         details: also write ``details/<id>.json`` (the whole summary).
         force: replace the ``study.json`` of a directory holding another spec.
         observer: progress callbacks.
+        batch: worlds per batch (seeds of one combination simulated in one call,
+            :mod:`hasim.runner.batching`); ``None`` or 0: chosen from the memory and
+            the workers (:func:`~hasim.runner.batching.auto_batch_size`); 1: one run
+            per call. The results are the same bits for every value.
 
     Returns:
         Counts of skipped, done and failed runs. A failed run does not raise: it is
@@ -339,6 +345,7 @@ def run_sweep(
         force=force,
         observer=observer,
         started=t0,
+        batch=batch,
     )
 
 
@@ -353,6 +360,7 @@ def run_plan(
     force: bool = False,
     observer: SweepObserver | None = None,
     started: float | None = None,
+    batch: int | None = None,
 ) -> StudySummary:
     """Execute a validated :class:`StudyPlan` into ``out_dir``, skipping completed runs.
 
@@ -366,7 +374,7 @@ def run_plan(
         plan: the runs (see :func:`plan_sweep`, or a study's own planner).
         out_dir: the study directory.
         base_toml: text of ``scenario.toml`` (the resolved base config, as TOML).
-        backend, scheduler, n_jobs, force, observer: as for :func:`run_sweep`.
+        backend, scheduler, n_jobs, force, observer, batch: as for :func:`run_sweep`.
         started: ``time.perf_counter()`` when the caller started (for ``elapsed_s``).
 
     Raises:
@@ -390,22 +398,25 @@ def run_plan(
         todo = [r for r in plan.runs if r.run_id not in done]
         if observer is not None:
             observer.start(len(todo), len(done))
-        items = [(str(root.absolute()), r, trajectories, details) for r in todo]
+        size = batch if batch else auto_batch_size(todo, n_jobs)
+        batches = plan_batches(todo, 1 if trajectories else size)
+        items = [(str(root.absolute()), b, trajectories, details) for b in batches]
         try:
-            for outcome in map_unordered(_run_item, items, backend=backend, n_jobs=n_jobs):
-                if outcome.ok:
-                    n_done += 1
-                else:
-                    failed.append(outcome)
-                if observer is not None:
-                    observer.advance(outcome)
+            for outcomes in map_unordered(_run_item, items, backend=backend, n_jobs=n_jobs):
+                for outcome in outcomes:
+                    if outcome.ok:
+                        n_done += 1
+                    else:
+                        failed.append(outcome)
+                    if observer is not None:
+                        observer.advance(outcome)
         except UserError:
             raise
         except Exception as exc:
             why = " ".join(str(exc).split())[:300] or "no message"
             raise SweepAborted(
                 f"sweep aborted by the {backend} backend after {n_done + len(failed)} of "
-                f"{len(items)} runs ({type(exc).__name__}: {why}); the completed runs are "
+                f"{len(todo)} runs ({type(exc).__name__}: {why}); the completed runs are "
                 f"in {root}: rerun the same command to resume"
             ) from exc
         results = write_results(root, plan)

@@ -19,6 +19,7 @@ starts at each pilot's (base) level, -1 for UAS.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -292,13 +293,19 @@ def build_scenario(cfg: ScenarioConfig) -> Built:
     return _stack([_world(cfg)], sim_params(cfg))
 
 
-def build_batch(cfgs: Sequence[ScenarioConfig]) -> Built:
+def build_batch(cfgs: Sequence[ScenarioConfig], *, own_durations: bool = False) -> Built:
     """Stack single-world scenarios into W = len(cfgs) worlds (batched Monte Carlo).
 
     Worlds with fewer aircraft are padded with inactive slots. All configs must
     give the same simulation parameters (``[sim]`` apart from the seed,
     ``[separation]``, ``[saa]``, ``[dynamics]``, ``[box]``): the engine steps
     every world with one set.
+
+    Args:
+        cfgs: the scenarios, one per world.
+        own_durations: the worlds may differ in ``sim.duration_s`` too (for
+            :func:`hasim.sim.engine.simulate_worlds`, which takes one duration per
+            world); ``params.duration_s`` is then the first config's.
 
     Raises:
         ScenarioError: an empty batch, or parameters that differ from the first config's.
@@ -307,7 +314,10 @@ def build_batch(cfgs: Sequence[ScenarioConfig]) -> Built:
         raise ScenarioError("batch", "", "no scenarios to stack")
     params = sim_params(cfgs[0])
     for k, cfg in enumerate(cfgs[1:], start=1):
-        if sim_params(cfg) != params:
+        other = sim_params(cfg)
+        if own_durations:
+            other = dataclasses.replace(other, duration_s=params.duration_s)
+        if other != params:
             raise ScenarioError(
                 f"batch[{k}] ({cfg.name})",
                 "",

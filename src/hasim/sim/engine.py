@@ -46,7 +46,7 @@ from hasim.sim.recorder import Recorder
 from hasim.sim.summary import summarize
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["SimResult", "simulate"]
+__all__ = ["RandomDrawError", "SimResult", "simulate", "simulate_worlds"]
 
 _BRUTE_PAIRS_PER_WORLD = 4096
 """Ordered (own, intruder) pairs per world above which SAA detection uses pruned candidates.
@@ -77,6 +77,20 @@ class SimResult:
     def summary(self, ids: Sequence[str], world: int = 0) -> dict[str, Any]:
         """JSON-ready summary of one world (see :func:`hasim.sim.summary.summarize`)."""
         return summarize(self, ids, world)
+
+    def world(self, w: int) -> SimResult:
+        """World ``w`` alone (W = 1), as a run of that world by itself would return it."""
+        return SimResult(
+            self.final_state.world(w), self.metrics.world(w), self.n_steps, self.timings_s
+        )
+
+
+class RandomDrawError(RuntimeError):
+    """A policy drew from the generator in a batch of worlds with their own durations.
+
+    One generator shared by several worlds cannot give each world the draws a run of
+    its own would: :func:`simulate_worlds` refuses rather than return other results.
+    """
 
 
 class _SaaPairs:
@@ -214,6 +228,7 @@ def _decide(
     prev_action: Any,
     rng: np.random.Generator,
     max_pitch: float,
+    per_world: bool,
 ) -> tuple[AircraftState, Any]:
     """Every policy decides for its aircraft; the actions update the manned commands."""
     manned = state.active & (state.kind == MANNED)
@@ -224,7 +239,7 @@ def _decide(
         ctrl = manned & (pilots.assignment == k)
         if not np.any(ctrl):
             continue
-        ctx = DecisionContext(state, plan, ctrl, prev_action, rng, cache)
+        ctx = DecisionContext(state, plan, ctrl, prev_action, rng, cache, per_world)
         actions = np.where(ctrl, policy.decide(ctx), actions).astype(np.int8)
         any_ctrl |= ctrl
     psi_cmd, theta_cmd = apply_actions(state.psi_cmd, state.theta_cmd, actions, any_ctrl, max_pitch)
@@ -256,11 +271,72 @@ def simulate(
     Returns:
         The final state, the metrics and the phase timings.
     """
+    result, _ = _simulate(state, plan, params, pilots, rng, recorder, progress, None)
+    return result
+
+
+def simulate_worlds(
+    state: AircraftState,
+    plan: FlightPlan,
+    params: SimParams,
+    pilots: PilotSet,
+    rng: np.random.Generator,
+    durations_s: Sequence[float],
+) -> list[SimResult]:
+    """Simulate W independent worlds, each for its own duration; one result per world.
+
+    A batch of runs in one call (issue 13, "world-batched studies"): world ``w`` is
+    stepped ``round(durations_s[w] / dt)`` times, then its state and metrics are kept
+    and its aircraft are made inactive, so it costs little while the longer worlds go
+    on. Each returned :class:`SimResult` (W = 1) is what :func:`simulate` returns for
+    that world alone with ``duration_s = durations_s[w]``: the same bits (the pilots'
+    network is evaluated world by world, :class:`hasim.pilots.levelk.LevelKPolicy`,
+    and every other phase is element-wise or per pair; ``tests/test_batch.py``).
+
+    Args:
+        state, plan, params, pilots: as for :func:`simulate` (``params.duration_s``
+            is not used).
+        rng: must not be drawn from (greedy pilots); see :class:`RandomDrawError`.
+        durations_s: (W,) simulated time of each world, s.
+
+    Raises:
+        ValueError: ``durations_s`` does not have one positive duration per world.
+        RandomDrawError: a policy drew random numbers (with more than one world).
+    """
+    if len(durations_s) != state.n_worlds or not all(d > 0 for d in durations_s):
+        raise ValueError(f"simulate_worlds: need {state.n_worlds} positive durations")
+    steps = [round(d / params.dt_s) for d in durations_s]
+    before = rng.bit_generator.state
+    result, ended = _simulate(state, plan, params, pilots, rng, None, None, steps)
+    if state.n_worlds > 1 and rng.bit_generator.state != before:
+        raise RandomDrawError(
+            "a pilot policy drew random numbers: worlds batched in one call cannot each "
+            "get their own draws; simulate them one by one"
+        )
+    return [ended[w] if w in ended else result.world(w) for w in range(state.n_worlds)]
+
+
+def _simulate(
+    state: AircraftState,
+    plan: FlightPlan,
+    params: SimParams,
+    pilots: PilotSet,
+    rng: np.random.Generator,
+    recorder: Recorder | None,
+    progress: Callable[[int, int], None] | None,
+    world_steps: Sequence[int] | None,
+) -> tuple[SimResult, dict[int, SimResult]]:
+    """The step loop; worlds of ``world_steps`` that end early are kept in the dict."""
     state.validate()
     for policy in pilots.policies:
         policy.reset(state)
     dt = params.dt_s
-    n_steps = params.n_steps
+    n_steps = params.n_steps if world_steps is None else max(world_steps)
+    ends: dict[int, list[int]] = {}  # step -> the worlds that end there, before the last
+    for w, n_w in enumerate(world_steps or ()):
+        if n_w < n_steps:
+            ends.setdefault(n_w, []).append(w)
+    ended: dict[int, SimResult] = {}
     dyn = params.dynamics
     resolver = resolver_from_params(params.saa)
     metrics = MetricsAccumulator(state, plan, params)
@@ -282,7 +358,9 @@ def simulate(
     for k in range(n_steps):
         c0 = time.perf_counter()
         if k % params.decide_every == 0:
-            state, prev_action = _decide(state, plan, pilots, prev_action, rng, dyn.max_pitch_rad)
+            state, prev_action = _decide(
+                state, plan, pilots, prev_action, rng, dyn.max_pitch_rad, world_steps is not None
+            )
         c1 = time.perf_counter()
         v_plan = _plan_velocity(state, plan, params)
         equipped = _equipped(state, params)
@@ -323,6 +401,14 @@ def simulate(
         c4 = time.perf_counter()
         if recorder is not None and (k + 1) % rec_every == 0:
             recorder.record(state, metrics.in_los)
+        if k + 1 in ends:
+            stop = ends[k + 1]
+            kept = SimResult(state, metrics.summary(state, t0), k + 1, timings)
+            ended.update({w: kept.world(w) for w in stop})
+            still = state.active.copy()
+            still[stop] = False
+            state = state.replace(active=still)
+            latched = np.where(still, latched, -1)
         c5 = time.perf_counter()
         timings["decide"] += c1 - c0
         timings["saa"] += c2 - c1
@@ -331,7 +417,7 @@ def simulate(
         timings["record"] += c5 - c4
         if progress is not None and ((k + 1) % tick == 0 or k + 1 == n_steps):
             progress(k + 1, n_steps)
-    return SimResult(state, metrics.summary(state, t0), n_steps, timings)
+    return SimResult(state, metrics.summary(state, t0), n_steps, timings), ended
 
 
 def _plan_velocity(state: AircraftState, plan: FlightPlan, params: SimParams) -> FloatArray:

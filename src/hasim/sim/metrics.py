@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -100,6 +101,22 @@ class MetricsSummary:
     uas_flight_time_s: FloatArray
     altitude_clips: IntArray
     active_time_s: FloatArray
+
+    def world(self, w: int) -> MetricsSummary:
+        """World ``w`` alone (W = 1): its rows and its pairs (``pair_w`` 0)."""
+        sel = self.pair_w == w
+        pairs = {
+            f.name: getattr(self, f.name)[sel].copy()
+            for f in dataclasses.fields(self)
+            if f.name.startswith("pair_")
+        }
+        pairs["pair_w"] = np.zeros_like(pairs["pair_w"])
+        rows = {
+            f.name: getattr(self, f.name)[w : w + 1].copy()
+            for f in dataclasses.fields(self)
+            if not f.name.startswith("pair_")
+        }
+        return MetricsSummary(**pairs, **rows)
 
 
 class _SparsePairs:

@@ -16,7 +16,8 @@ the paper's traffic this is 40-90 min.
 :func:`expand` gives the scenario of a run (a plain :class:`ScenarioConfig`,
 runnable by ``hasim run``); :func:`simulate_airspace` simulates it and returns the
 summary (:func:`hasim.sim.summary.summarize` plus the figures of DESIGN 7 below);
-:data:`AIRSPACE_RUN` is the run kind of the study runner. Writing a run directory
+the run kind of the study runner is
+:data:`hasim.studies.airspace.batch.AIRSPACE_RUN`. Writing a run directory
 (``hasim airspace``) is :func:`hasim.studies.airspace.rundir.run_airspace`.
 """
 
@@ -32,18 +33,17 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from hasim import __version__
 from hasim.dynamics.state import AircraftState
 from hasim.scenarios.airspace_config import AirspaceParams
 from hasim.scenarios.fields import ResolverName
 from hasim.scenarios.loader import parse_scenario, read_toml, validate_model
 from hasim.scenarios.schema import ScenarioConfig
 from hasim.studies.airspace.levels import LevelMix, Mode, apply_mode, assign_levels
+from hasim.studies.airspace.summary import run_summary
 from hasim.types import BoolArray, FloatArray, Int8Array
-from hasim.units import ft_to_m, kt_to_mps, m_to_nm, nm_to_m
+from hasim.units import ft_to_m, kt_to_mps, nm_to_m
 
 __all__ = [
-    "AIRSPACE_RUN",
     "AUTO_DURATION_FACTOR",
     "AUTO_DURATION_MARGIN_S",
     "AirspaceOutcome",
@@ -264,10 +264,6 @@ class AirspaceOutcome:
     snapshot: Snapshot | None
 
 
-def _mean_nm(values: FloatArray) -> float | None:
-    return round(m_to_nm(float(values.mean())), 6) if values.size else None
-
-
 def simulate_airspace(
     cfg: AirspaceRunConfig,
     seed: int,
@@ -297,7 +293,6 @@ def simulate_airspace(
     Raises:
         hasim.io.UserError: the trained pilots cannot be loaded (``pilots = "trained"``).
     """
-    from hasim.dynamics.state import MANNED, UAS
     from hasim.scenarios.build import build_scenario
     from hasim.sim.engine import simulate
     from hasim.sim.recorder import ParquetRecorder
@@ -331,57 +326,13 @@ def simulate_airspace(
         recorder.close()
         snapshot = snapshot or recorder.snapshot
     t2 = time.perf_counter()
-    out: dict[str, Any] = {
-        "run": "airspace",
-        "hasim_version": __version__,
-        "mode": cfg.mode,
-        "resolver": cfg.resolver,
-        "seed": seed,
-        "pilots": cfg.pilots,
-        "traffic": "synthetic",
-        "duration_s": exp.scenario.sim.duration_s,
-        "duration_rule": exp.duration_rule,
-    }
-    out.update(result.summary(built.ids))
-    m, kind = result.metrics, result.final_state.kind[0]
-    n = len(built.ids)
-    for label, code in (("manned", MANNED), ("uas", UAS)):
-        out[f"mean_extra_path_nm_{label}"] = _mean_nm(m.extra_path_m[0, :n][kind[:n] == code])
-    n_uas = int(np.sum(kind[:n] == UAS))
-    out["n_uas"] = n_uas
-    out["n_manned"] = n - n_uas
-    out["uas_completion"] = out["uas_completed"] / n_uas if n_uas else None
-    for k in range(3):
-        out[f"n_level{k}_assigned"] = int(np.sum(exp.assigned_levels == k))
-        out[f"n_level{k}"] = int(np.sum(exp.flown_levels == k))
-    manned_ix = [i for i in range(n) if kind[i] == MANNED]
-    for i, lvl_a, lvl_f in zip(manned_ix, exp.assigned_levels, exp.flown_levels, strict=True):
-        out["aircraft"][i]["assigned_level"] = int(lvl_a)
-        out["aircraft"][i]["level"] = int(lvl_f)
-    sim_wall = t2 - t1
-    out["timings"] = {
+    timings = {
         "expand_build_s": round(t1 - t0, 6),
-        "simulate_s": round(sim_wall, 6),
-        "sim_s_per_wall_s": round(exp.scenario.sim.duration_s / sim_wall, 3) if sim_wall else None,
+        "simulate_s": round(t2 - t1, 6),
+        "sim_s_per_wall_s": (
+            round(exp.scenario.sim.duration_s / (t2 - t1), 3) if t2 > t1 else None
+        ),
         **{f"{k}_s": round(v, 6) for k, v in result.timings_s.items()},
     }
+    out = run_summary(cfg, seed, exp, built.ids, result, timings)
     return AirspaceOutcome(out, exp, built, snapshot)
-
-
-class _AirspaceRun:
-    """The ``"airspace"`` run kind of the study runner (:class:`hasim.runner.runs.RunKind`)."""
-
-    def validate(self, data: Mapping[str, Any], source: str) -> dict[str, Any]:
-        cfg = parse_airspace_run(data, source)
-        resolved: dict[str, Any] = cfg.model_dump(mode="json", exclude_none=True)
-        return resolved
-
-    def execute(
-        self, data: Mapping[str, Any], seed: int, trajectory_path: Path | None
-    ) -> dict[str, Any]:
-        cfg = parse_airspace_run(data, f"airspace run seed {seed}")
-        return simulate_airspace(cfg, seed, trajectory_path=trajectory_path).summary
-
-
-AIRSPACE_RUN = _AirspaceRun()
-"""Run kind ``"airspace"``: ``(AirspaceRunConfig dict, seed) -> summary``."""

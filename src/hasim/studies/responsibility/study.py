@@ -184,6 +184,7 @@ def run_responsibility_study(
     trajectories: bool = False,
     force: bool = False,
     observer: SweepObserver | None = None,
+    batch: int | None = None,
 ) -> ResponsibilityStudy:
     """{manned, shared, uas} x resolvers x seeds through the study runner, then the report.
 
@@ -199,7 +200,9 @@ def run_responsibility_study(
         base: base run config (see :func:`study_base_config`).
         quick: the small version (:data:`QUICK_TRAFFIC`, 300 s, 2 seeds) for tests and CI.
         duration_s, pilots: override the base config.
-        backend, scheduler, n_jobs, force, observer: as for :func:`hasim.runner.run_sweep`.
+        backend, scheduler, n_jobs, force, observer, batch: as for
+            :func:`hasim.runner.run_sweep` (``batch``: seeds per engine call; the same
+            results for every value).
         trajectories: also write each run's trajectories.
 
     Raises:
@@ -232,6 +235,7 @@ def run_responsibility_study(
         n_jobs=n_jobs,
         force=force,
         observer=observer,
+        batch=batch,
     )
     report, figures, claims = analyse_study(out_dir)
     root = Path(out_dir)

@@ -1,0 +1,193 @@
+"""World-batched execution of a study's runs (issue 13, "world-batched studies").
+
+Runs that differ only in their seed share N, dt and the parameters, so they can be
+simulated as W worlds of one :func:`hasim.sim.engine.simulate_worlds` call: the
+interpreter's per-step overhead (~100 numpy calls on a few hundred elements at 191
+aircraft) is paid once for W runs. Each world's summary is the one the run gives on
+its own, bit for bit; the run ids, files and Parquet rows do not change
+(``tests/test_batch.py``). Only the ``timings`` entry of a summary (the wall times,
+not a result) is the batch's, with ``batch_worlds``.
+
+* :func:`batch_key`: runs with equal keys may share a batch (scenario runs: the
+  config without ``sim.seed``; runs of a :class:`BatchRunKind`: the config).
+* :func:`plan_batches`: the pending runs grouped by key and cut into batches of at
+  most ``batch`` worlds (:func:`auto_batch_size` from the memory and the workers).
+* :func:`execute_batch`: one batch, validated and id-checked like
+  :func:`hasim.runner.runs.execute_run`.
+
+Runs that record trajectories, and policies that draw random numbers
+(:class:`hasim.sim.engine.RandomDrawError`), run one by one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from hasim.runner.runs import DEFAULT_KIND, RunKind, RunSpec, canonical_json, get_run_kind
+from hasim.scenarios.schema import ScenarioConfig
+
+__all__ = [
+    "AUTO_MAX_WORLDS",
+    "BatchRunKind",
+    "auto_batch_size",
+    "batch_key",
+    "execute_batch",
+    "plan_batches",
+    "simulate_configs",
+    "world_bytes",
+    "world_bytes_estimate",
+]
+
+AUTO_MAX_WORLDS: int = 16
+"""Most worlds per batch when the size is chosen automatically (the gain levels off:
+docs/benchmarks.md, "World batching")."""
+
+
+@runtime_checkable
+class BatchRunKind(RunKind, Protocol):
+    """A run kind that can execute several seeds of one config in one call (W worlds)."""
+
+    def execute_batch(self, data: Mapping[str, Any], seeds: Sequence[int]) -> list[dict[str, Any]]:
+        """The summary of (``data``, seed) for every seed: each equal to ``execute``'s
+        without trajectories (``timings`` aside, which is the batch's)."""
+        ...
+
+    def world_bytes(self, data: Mapping[str, Any]) -> int:
+        """Estimated memory of one world of this config in a batch, bytes."""
+        ...
+
+
+def simulate_configs(cfg: ScenarioConfig, seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """:func:`hasim.runner.runs.simulate_config` of ``cfg`` for every seed, as one call.
+
+    Raises:
+        hasim.sim.engine.RandomDrawError: a pilot policy drew random numbers (the
+            seeds must then run one by one).
+    """
+    from hasim.runner.runs import with_seed
+    from hasim.scenarios.build import build_batch
+    from hasim.sim.engine import simulate_worlds
+
+    cfgs = [with_seed(cfg, s) for s in seeds]
+    built = build_batch(cfgs)
+    durations = [c.sim.duration_s for c in cfgs]
+    rng = np.random.default_rng(0)  # must not be drawn from (simulate_worlds checks)
+    results = simulate_worlds(built.state, built.plan, built.params, built.pilots, rng, durations)
+    return [r.summary(ids) for r, ids in zip(results, built.world_ids, strict=True)]
+
+
+def world_bytes_estimate(n_aircraft: int) -> int:
+    """Estimated memory of one world of ``n_aircraft`` slots in a batch, bytes.
+
+    An upper envelope of the measured growth of peak RSS with W (docs/benchmarks.md,
+    "World batching"): 64 KiB per aircraft slot, plus the dense pair tables of worlds
+    small enough to track every pair.
+    """
+    n = max(1, int(n_aircraft))
+    return 65_536 * n + 64 * n * n
+
+
+def batch_key(spec: RunSpec) -> str | None:
+    """Runs with the same key can be worlds of one call; None: the run is never batched."""
+    data = json.loads(spec.config_json)
+    if spec.kind == DEFAULT_KIND:
+        data.get("sim", {}).pop("seed", None)
+    elif not isinstance(get_run_kind(spec.kind), BatchRunKind):
+        return None
+    return canonical_json({"kind": spec.kind, "config": data})
+
+
+def world_bytes(spec: RunSpec) -> int:
+    """Estimated memory of the run as one world of a batch, bytes."""
+    data = json.loads(spec.config_json)
+    if spec.kind == DEFAULT_KIND:
+        return world_bytes_estimate(len(data.get("aircraft", [])))
+    kind = get_run_kind(spec.kind)
+    if isinstance(kind, BatchRunKind):
+        return int(kind.world_bytes(data))
+    return world_bytes_estimate(1)
+
+
+def _available_bytes() -> int:
+    """Memory available to new work (``MemAvailable``; 2 GiB where it cannot be read)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return 2 << 30
+
+
+def auto_batch_size(specs: Sequence[RunSpec], n_jobs: int | None) -> int:
+    """Worlds per batch: what the memory allows, at most :data:`AUTO_MAX_WORLDS`, and
+    small enough that every worker gets about two batches.
+
+    The memory rule gives each worker a quarter of the available memory and divides
+    it by the largest run's :func:`world_bytes`.
+    """
+    if not specs:
+        return 1
+    jobs = max(1, n_jobs if n_jobs is not None and n_jobs > 0 else os.cpu_count() or 1)
+    per_world = max(world_bytes(s) for s in specs)
+    by_memory = max(1, _available_bytes() // (4 * jobs * per_world))
+    by_workers = max(1, math.ceil(len(specs) / (2 * jobs)))
+    return int(min(AUTO_MAX_WORLDS, by_memory, by_workers))
+
+
+def plan_batches(specs: Sequence[RunSpec], batch: int) -> list[tuple[RunSpec, ...]]:
+    """The runs grouped by :func:`batch_key` and cut into batches of at most ``batch``.
+
+    A group of g runs becomes ``ceil(g / batch)`` batches of near-equal size, in the
+    order of ``specs``; unbatchable runs (and every run when ``batch`` is 1) are
+    batches of one.
+    """
+    if batch < 1:
+        raise ValueError(f"plan_batches: batch must be >= 1, got {batch}")
+    groups: dict[str, list[RunSpec]] = {}
+    out: list[tuple[RunSpec, ...]] = []
+    for s in specs:
+        key = batch_key(s) if batch > 1 else None
+        if key is None:
+            out.append((s,))
+        else:
+            groups.setdefault(key, []).append(s)
+    for runs in groups.values():
+        n = math.ceil(len(runs) / batch)
+        size, extra = divmod(len(runs), n)
+        start = 0
+        for k in range(n):
+            stop = start + size + (1 if k < extra else 0)
+            out.append(tuple(runs[start:stop]))
+            start = stop
+    return out
+
+
+def execute_batch(specs: Sequence[RunSpec]) -> list[dict[str, Any]]:
+    """Execute the runs of one batch (one :func:`batch_key`) as one call; their summaries.
+
+    Each config is validated and its id checked as by
+    :func:`hasim.runner.runs.execute_run`.
+
+    Raises:
+        ValueError: the runs do not share a batch key.
+        hasim.sim.engine.RandomDrawError: a policy drew random numbers.
+    """
+    keys = {batch_key(s) for s in specs}
+    if len(keys) != 1 or None in keys:
+        raise ValueError("execute_batch: the runs do not share one batch key")
+    seeds = [s.seed for s in specs]
+    if specs[0].kind == DEFAULT_KIND:
+        cfgs = [s.config() for s in specs]
+        return simulate_configs(cfgs[0], seeds)
+    datas = [s.resolved() for s in specs]
+    kind = get_run_kind(specs[0].kind)
+    assert isinstance(kind, BatchRunKind)  # batch_key is None otherwise
+    return kind.execute_batch(datas[0], seeds)

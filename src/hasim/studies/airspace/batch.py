@@ -1,0 +1,93 @@
+"""The ``"airspace"`` run kind of the study runner, and its batched path.
+
+:data:`AIRSPACE_RUN` executes one run (:func:`hasim.studies.airspace.run.simulate_airspace`)
+or several seeds of one config as worlds of one engine call
+(:func:`simulate_airspace_batch`, :mod:`hasim.runner.batching`): every seed keeps its
+own traffic, levels and auto duration, and each summary equals the one-run summary
+of that seed bit for bit (``tests/test_batch.py``), apart from ``timings``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hasim.runner.batching import world_bytes_estimate
+from hasim.studies.airspace.run import (
+    AirspaceRunConfig,
+    expand,
+    parse_airspace_run,
+    simulate_airspace,
+)
+from hasim.studies.airspace.summary import run_summary
+
+__all__ = ["AIRSPACE_RUN", "simulate_airspace_batch"]
+
+
+def simulate_airspace_batch(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """The summaries of (cfg, seed) for every seed, simulated as worlds of one call.
+
+    Each equals :func:`simulate_airspace`'s summary of that seed (the same bits,
+    :func:`hasim.sim.engine.simulate_worlds`; every world keeps its own auto
+    duration), apart from ``timings``: the batch's wall times, with ``batch_worlds``.
+    Without trajectories or snapshots (run those one by one).
+
+    Raises:
+        hasim.io.UserError: the trained pilots cannot be loaded.
+        ValueError: the seeds' worlds differ in their number of aircraft.
+    """
+    from hasim.scenarios.build import build_batch
+    from hasim.sim.engine import simulate_worlds
+
+    t0 = time.perf_counter()
+    exps = [expand(cfg, s) for s in seeds]
+    built = build_batch([e.scenario for e in exps], own_durations=True)
+    if len({len([i for i in ids if not i.startswith("_pad")]) for ids in built.world_ids}) > 1:
+        raise ValueError("airspace batch: the seeds' worlds differ in their number of aircraft")
+    durations = [e.scenario.sim.duration_s for e in exps]
+    t1 = time.perf_counter()
+    rng = np.random.default_rng(0)  # not drawn from (simulate_worlds checks)
+    results = simulate_worlds(built.state, built.plan, built.params, built.pilots, rng, durations)
+    t2 = time.perf_counter()
+    timings = {
+        "batch_worlds": len(seeds),
+        "expand_build_s": round(t1 - t0, 6),
+        "simulate_s": round(t2 - t1, 6),
+        "sim_s_per_wall_s": round(sum(durations) / (t2 - t1), 3) if t2 > t1 else None,
+        **{f"{k}_s": round(v, 6) for k, v in results[0].timings_s.items()},
+    }
+    return [
+        run_summary(cfg, s, e, ids, r, timings)
+        for s, e, ids, r in zip(seeds, exps, built.world_ids, results, strict=True)
+    ]
+
+
+class _AirspaceRun:
+    """The ``"airspace"`` run kind of the study runner (:class:`hasim.runner.runs.RunKind`)."""
+
+    def validate(self, data: Mapping[str, Any], source: str) -> dict[str, Any]:
+        cfg = parse_airspace_run(data, source)
+        resolved: dict[str, Any] = cfg.model_dump(mode="json", exclude_none=True)
+        return resolved
+
+    def execute(
+        self, data: Mapping[str, Any], seed: int, trajectory_path: Path | None
+    ) -> dict[str, Any]:
+        cfg = parse_airspace_run(data, f"airspace run seed {seed}")
+        return simulate_airspace(cfg, seed, trajectory_path=trajectory_path).summary
+
+    def execute_batch(self, data: Mapping[str, Any], seeds: Sequence[int]) -> list[dict[str, Any]]:
+        cfg = parse_airspace_run(data, f"airspace batch seeds {list(seeds)}")
+        return simulate_airspace_batch(cfg, seeds)
+
+    def world_bytes(self, data: Mapping[str, Any]) -> int:
+        t = parse_airspace_run(data, "airspace run").traffic
+        return world_bytes_estimate(t.n_manned + t.uas.count)
+
+
+AIRSPACE_RUN = _AirspaceRun()
+"""Run kind ``"airspace"``: ``(AirspaceRunConfig dict, seed) -> summary``."""

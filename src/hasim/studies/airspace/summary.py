@@ -1,0 +1,73 @@
+"""The summary of one airspace run from its engine result (DESIGN 7 figures, levels).
+
+Shared by the one-run path (:func:`hasim.studies.airspace.run.simulate_airspace`) and
+the batched one (:func:`hasim.studies.airspace.batch.simulate_airspace_batch`), so
+that both write the same keys in the same order.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from hasim import __version__
+from hasim.dynamics.state import MANNED, UAS
+from hasim.types import FloatArray
+from hasim.units import m_to_nm
+
+if TYPE_CHECKING:
+    from hasim.sim.engine import SimResult
+    from hasim.studies.airspace.run import AirspaceRunConfig, Expanded
+
+__all__ = ["run_summary"]
+
+
+def _mean_nm(values: FloatArray) -> float | None:
+    return round(m_to_nm(float(values.mean())), 6) if values.size else None
+
+
+def run_summary(
+    cfg: AirspaceRunConfig,
+    seed: int,
+    exp: Expanded,
+    ids: tuple[str, ...],
+    result: SimResult,
+    timings: dict[str, Any],
+) -> dict[str, Any]:
+    """The run's summary (``summary.json``) from its (W = 1) engine result.
+
+    Keys: :func:`hasim.sim.summary.summarize`'s, plus ``mode``, ``resolver``, ``seed``,
+    ``pilots``, ``duration_s``, ``duration_rule``, ``mean_extra_path_nm_manned``/``_uas``,
+    ``uas_completion``, the level counts ``n_level{k}_assigned``/``n_level{k}``, each
+    manned aircraft's ``assigned_level``/``level`` and ``timings`` (as given).
+    """
+    out: dict[str, Any] = {
+        "run": "airspace",
+        "hasim_version": __version__,
+        "mode": cfg.mode,
+        "resolver": cfg.resolver,
+        "seed": seed,
+        "pilots": cfg.pilots,
+        "traffic": "synthetic",
+        "duration_s": exp.scenario.sim.duration_s,
+        "duration_rule": exp.duration_rule,
+    }
+    out.update(result.summary(ids))
+    m, kind = result.metrics, result.final_state.kind[0]
+    n = len(ids)
+    for label, code in (("manned", MANNED), ("uas", UAS)):
+        out[f"mean_extra_path_nm_{label}"] = _mean_nm(m.extra_path_m[0, :n][kind[:n] == code])
+    n_uas = int(np.sum(kind[:n] == UAS))
+    out["n_uas"] = n_uas
+    out["n_manned"] = n - n_uas
+    out["uas_completion"] = out["uas_completed"] / n_uas if n_uas else None
+    for k in range(3):
+        out[f"n_level{k}_assigned"] = int(np.sum(exp.assigned_levels == k))
+        out[f"n_level{k}"] = int(np.sum(exp.flown_levels == k))
+    manned_ix = [i for i in range(n) if kind[i] == MANNED]
+    for i, lvl_a, lvl_f in zip(manned_ix, exp.assigned_levels, exp.flown_levels, strict=True):
+        out["aircraft"][i]["assigned_level"] = int(lvl_a)
+        out["aircraft"][i]["level"] = int(lvl_f)
+    out["timings"] = timings
+    return out
