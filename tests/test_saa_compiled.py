@@ -227,6 +227,28 @@ def test_kernels_field_is_validated_and_absent_by_default() -> None:
         SimParams(kernels="fast")  # type: ignore[arg-type]
 
 
+def test_absent_kernels_are_chosen_by_the_run_length(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Absent field: compiled from AUTO_COMPILED_MIN_WORK aircraft-steps, else numpy (and
+    numpy wherever numba does not import); an explicit value is kept."""
+    from hasim.kernels import AUTO_COMPILED_MIN_WORK, auto_kernels
+    from hasim.scenarios import example_path
+    from hasim.scenarios.build import sim_params
+    from hasim.scenarios.loader import apply_overrides, load_scenario
+
+    assert auto_kernels(AUTO_COMPILED_MIN_WORK - 1) == "numpy"
+    assert auto_kernels(AUTO_COMPILED_MIN_WORK) == "compiled"
+    cfg = load_scenario(example_path("head_on"))  # 2 aircraft: a short run
+    n = len(cfg.aircraft)
+    assert n * round(cfg.sim.duration_s / cfg.sim.dt_s) < AUTO_COMPILED_MIN_WORK
+    assert sim_params(cfg).kernels == "numpy"
+    long = apply_overrides(cfg, {"sim.duration_s": float(AUTO_COMPILED_MIN_WORK // n + 1)})
+    assert sim_params(long).kernels == "compiled"
+    told = apply_overrides(long, {"sim.kernels": "numpy"})
+    assert sim_params(told).kernels == "numpy"
+    monkeypatch.setitem(sys.modules, "numba", None)
+    assert sim_params(long).kernels == "numpy"  # no numba: the reference, no error
+
+
 def test_envelope_grid_choice_agrees_with_the_reference() -> None:
     """feasible_command's compiled grid choice (free, fallback and inside-zone rows)."""
     from hasim.saa.base import to_sphere_space

@@ -1,22 +1,40 @@
-"""Loading the compiled kernels (``kernels = "compiled"``; docs/benchmarks.md, "Kernels").
+"""Choosing and loading the compiled kernels (docs/benchmarks.md, "Kernels").
 
 The kernels are numba functions in modules of their layer
 (:mod:`hasim.saa.scan_kernel`, :mod:`hasim.dynamics.dynamics_kernel`,
-:mod:`hasim.sim.metrics_kernel`) that import numba at their top; numba is the
-``kernels`` extra, so they are imported only through :func:`import_kernels`, when a
-run asks for them. A missing numba is a user's environment problem: one line, exit 2.
+:mod:`hasim.sim.metrics_kernel`) that import numba at their top. They give the numpy
+reference path's bits (tested), so the path is a matter of speed only: a config that
+does not name one gets :func:`auto_kernels`, the compiled path for runs long enough to
+repay numba's import (about 0.6 s per process with its on-disk cache warm, about 10 s
+once after an install), else numpy. They are imported only through
+:func:`import_kernels`, when a run uses them. numba is a core dependency; where it
+cannot be imported, the automatic choice is numpy, and asking for "compiled" is one
+line, exit 2.
 """
 
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from hasim.io import UserError
 
-__all__ = ["NumbaMissingError", "as_contiguous", "import_kernels", "kernels_available"]
+__all__ = [
+    "AUTO_COMPILED_MIN_WORK",
+    "NumbaMissingError",
+    "as_contiguous",
+    "auto_kernels",
+    "import_kernels",
+    "kernels_available",
+]
+
+AUTO_COMPILED_MIN_WORK: int = 200_000
+"""Aircraft-steps (aircraft slots x worlds x steps) from which :func:`auto_kernels` picks
+the compiled path. numba's warm import, 0.57 s, is what numpy spends on about 80000
+aircraft-steps at 191 aircraft (722 sim-s/wall-s), and the compiled path saves about
+half of each step (docs/benchmarks.md, "Kernels"): it pays from about 160000."""
 
 
 class NumbaMissingError(UserError, ImportError):
@@ -32,6 +50,17 @@ def kernels_available() -> bool:
     return True
 
 
+def auto_kernels(aircraft_steps: int) -> Literal["numpy", "compiled"]:
+    """The kernel path of a run that does not name one (both give the same bits).
+
+    Args:
+        aircraft_steps: aircraft slots x worlds x steps of the run.
+    """
+    if aircraft_steps >= AUTO_COMPILED_MIN_WORK and kernels_available():
+        return "compiled"
+    return "numpy"
+
+
 def import_kernels(module: str) -> Any:
     """Import a kernel module (e.g. ``"hasim.sim.metrics_kernel"``).
 
@@ -44,7 +73,8 @@ def import_kernels(module: str) -> Any:
         if exc.name not in ("numba", "llvmlite"):
             raise
         raise NumbaMissingError(
-            'kernels = "compiled" needs numba: pip install "hasim[kernels]" (or use "numpy")'
+            'kernels = "compiled" needs numba, which does not import here: reinstall hasim '
+            '(numba is one of its dependencies) or use kernels = "numpy"'
         ) from None
 
 

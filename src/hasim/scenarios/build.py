@@ -36,6 +36,7 @@ from hasim.dynamics.state import (
     velocity_to_heading_pitch,
 )
 from hasim.io import UserError
+from hasim.kernels import auto_kernels
 from hasim.pilots.base import PilotPolicy, PilotSet
 from hasim.pilots.registry import PilotSpec
 from hasim.saa.base import SaaParams
@@ -70,14 +71,19 @@ class Built:
 
 
 def sim_params(cfg: ScenarioConfig) -> SimParams:
-    """The SI simulation parameters of a config (every value from the config)."""
+    """The SI simulation parameters of a config (every value from the config).
+
+    ``[sim] kernels`` absent: :func:`hasim.kernels.auto_kernels` of the run's
+    aircraft-steps (compiled for long runs; the same results either way).
+    """
     dyn, box, sep, saa = cfg.dynamics, cfg.box, cfg.separation, cfg.saa
     hx, hy = box.half_extent_m()
+    n_steps = round(cfg.sim.duration_s / cfg.sim.dt_s)
     return SimParams(
         duration_s=cfg.sim.duration_s,
         dt_s=cfg.sim.dt_s,
         decision_period_s=cfg.sim.decision_period_s,
-        kernels=cfg.sim.kernels or "numpy",
+        kernels=cfg.sim.kernels or auto_kernels(len(cfg.aircraft) * n_steps),
         los_h_m=nm_to_m(sep.horizontal_nm),
         los_v_m=ft_to_m(sep.vertical_ft),
         nmac_h_m=ft_to_m(sep.nmac_horizontal_ft),
@@ -315,8 +321,8 @@ def build_batch(cfgs: Sequence[ScenarioConfig], *, own_durations: bool = False) 
     params = sim_params(cfgs[0])
     for k, cfg in enumerate(cfgs[1:], start=1):
         other = sim_params(cfg)
-        if own_durations:
-            other = dataclasses.replace(other, duration_s=params.duration_s)
+        if own_durations:  # (and so perhaps another automatic kernel path: the same bits)
+            other = dataclasses.replace(other, duration_s=params.duration_s, kernels=params.kernels)
         if other != params:
             raise ScenarioError(
                 f"batch[{k}] ({cfg.name})",

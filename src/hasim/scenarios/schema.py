@@ -71,8 +71,9 @@ class SimConfig(_Model):
     kernels: Literal["numpy", "compiled"] | None = Field(
         None,
         description=(
-            'Hot-path implementation: "numpy" (absent: the reference) or "compiled" '
-            "(numba; the kernels extra)."
+            'Hot-path implementation: "numpy" (the reference) or "compiled" (numba); '
+            "absent: compiled for runs of at least 200000 aircraft-steps, else numpy "
+            "(hasim.kernels.auto_kernels; the same results either way)."
         ),
     )
 

@@ -77,8 +77,9 @@ class AirspaceRunConfig(BaseModel):
             when the policies are not available; the assignment is still drawn).
         levels: the level mix of the manned pilots (:class:`LevelMix`).
         traffic: the synthetic traffic generator's parameters (docs/traffic.md).
-        kernels: the engine's kernels, ``"numpy"`` (absent) or ``"compiled"``
-            (``[sim] kernels``; the same results, docs/benchmarks.md "Kernels").
+        kernels: the engine's kernels, ``"numpy"`` or ``"compiled"`` (``[sim] kernels``;
+            absent: automatic, compiled for the paper's runs; the same results,
+            docs/benchmarks.md "Kernels").
     """
 
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
@@ -91,7 +92,7 @@ class AirspaceRunConfig(BaseModel):
     levels: LevelMix = Field(default_factory=LevelMix, description="Level mix.")
     traffic: AirspaceParams = Field(default_factory=AirspaceParams, description="Traffic.")
     kernels: Literal["numpy", "compiled"] | None = Field(
-        None, description='Engine kernels: "numpy" (absent) or "compiled" (numba).'
+        None, description='Engine kernels: "numpy" or "compiled" (absent: automatic).'
     )
 
 

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from hasim.geometry.track import track_offsets
+from hasim.kernels import auto_kernels
 from hasim.pilots.base import PilotPolicy, PilotSet
 from hasim.pilots.registry import PilotSpec
 from hasim.scenarios.encounters import EncounterParams, EncounterSet, generate_encounters
@@ -323,7 +324,9 @@ def run_case(
         parse_pairing(pairing), horizon_nm, w, factory or default_pilot_factory
     )
     state = enc.state.replace(level=np.tile(np.array([levels], np.int8), (w, 1)))
-    params = SimParams(duration_s=duration_s, saa_equipped="none")
+    steps = round(duration_s / SimParams().dt_s)
+    kernels = auto_kernels(w * enc.state.n_aircraft * steps)  # the same bits either way
+    params = SimParams(duration_s=duration_s, saa_equipped="none", kernels=kernels)
     rng = np.random.default_rng(sim_seed(seed, pairing, horizon_nm))
     res = simulate(state, enc.plan, params, pilots, rng, progress=progress)
     m = res.metrics
