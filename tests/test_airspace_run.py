@@ -29,6 +29,7 @@ from hasim.studies.airspace.run import (
     parse_airspace_run,
     trained_pilots_available,
 )
+from hasim.studies.responsibility.claims import ALL_CLAIMS
 from hasim.viz.airspace_plot import highest_uas, plot_airspace
 
 TRAINED = trained_pilots_available()
@@ -230,7 +231,8 @@ def test_study_cli_quick(app: typer.Typer, tmp_path: Path) -> None:
     code, stdout, stderr = invoke(app, [*args, "--pilots", "level0", "-j", "1", "--out", str(out)])
     assert code == 0, stderr
     assert "3 runs: 0 already complete, 3 done, 0 failed" in stdout
-    assert stdout.count("inconclusive") == 8  # one seed: no interval, so no verdict either way
+    # one seed: no interval, so no verdict either way (4 claims + 4 per-encounter, x 2 verdicts)
+    assert stdout.count("inconclusive") == 2 * len(ALL_CLAIMS)
     for name in ("summary.json", "responsibility_table.md", "fig21_los_manned_uas.png"):
         assert (out / name).is_file()
 

@@ -36,10 +36,13 @@ from hasim.studies.airspace.run import (
     trained_pilots_available,
 )
 from hasim.studies.responsibility.claims import (
+    ALL_CLAIMS,
     CLAIMS,
+    ENCOUNTER_CLAIMS,
     combine,
     compare_less,
     evaluate_claims,
+    paired_differences,
     paired_verdict,
 )
 from hasim.studies.responsibility.report import write_responsibility_docs
@@ -304,8 +307,9 @@ def test_evaluate_claims_on_hand_made_numbers() -> None:
         "uas_deviation": "inconclusive",
         "uas_flight_time": "does not hold",
         "los": "inconclusive",
+        **{c.key: "inconclusive" for c in ENCOUNTER_CLAIMS},  # no encounter figures given
     }
-    assert [c.key for c in CLAIMS] == list(got)
+    assert [c.key for c in ALL_CLAIMS] == list(got) and ALL_CLAIMS[:4] == CLAIMS
     stats[("shared", r)]["los_events_manned_uas"] = fs(0.0, 0.5)
     assert evaluate_claims(stats, [r])[3].verdict == "holds"
     # Paired verdicts use the per-seed differences (higher - lower), not the marginals.
@@ -315,16 +319,40 @@ def test_evaluate_claims_on_hand_made_numbers() -> None:
         ("mean_uas_flight_time_s", "uas", "manned", r): fs(-9.0, -5.0),  # claim 3: does not
     }
     res = evaluate_claims(stats, [r], paired)
-    assert [c.paired_verdict for c in res] == [
+    assert [c.paired_verdict for c in res[:4]] == [
         "inconclusive",  # no paired data given for claim 1
         "holds",
         "does not hold",
         "inconclusive",
     ]
-    assert [c.verdict for c in res] == ["holds", "inconclusive", "does not hold", "holds"]
+    assert [c.verdict for c in res[:4]] == ["holds", "inconclusive", "does not hold", "holds"]
     assert res[2].comparisons[1]["paired_verdict"] == "does not hold"
     del stats[("uas", r)]  # a mode not in the study: no data, never "holds"
     assert {c.verdict for c in evaluate_claims(stats, [r])[1:]} == {"inconclusive"}
+
+
+def test_a_separation_claim_favours_the_larger_figure() -> None:
+    """sense -1 (enc_separation): shared must have the widest closest approach."""
+    r = "fasano"
+    sep = "enc_mean_min_separation_norm"
+    stats = {
+        ("shared", r): {sep: fs(5.0, 6.0)},
+        ("manned", r): {sep: fs(3.0, 4.0)},
+        ("uas", r): {sep: fs(4.0, 4.5)},
+    }
+    rows = [
+        {"mode": m, "resolver": r, "seed": s, sep: v + 0.1 * s}
+        for s in range(5)
+        for m, v in (("shared", 5.5), ("manned", 3.5), ("uas", 6.0))
+    ]
+    paired = paired_differences(rows, [r])
+    # sense x (higher - lower): manned - shared = -2 -> +2 in the claim's favour
+    assert paired[(sep, "manned", "shared", r)].mean == pytest.approx(2.0)
+    assert paired[(sep, "uas", "shared", r)].mean == pytest.approx(-0.5)
+    (res,) = [c for c in evaluate_claims(stats, [r], paired) if c.claim.key == "enc_separation"]
+    assert res.verdict == "holds"  # shared's interval lies above both
+    assert [c["paired_verdict"] for c in res.comparisons] == ["holds", "does not hold"]
+    assert res.paired_verdict == "does not hold"
 
 
 # ---------------------------------------------------------------- a small study
@@ -356,11 +384,11 @@ def test_small_study_runs_and_reports(tmp_path: Path) -> None:
             "los_events_manned_manned",
         ):
             assert set(g["figures"][f]) == {"n", "mean", "ci95_low", "ci95_high"}
-    assert [c["key"] for c in doc["claims"]] == [c.key for c in CLAIMS]
+    assert [c["key"] for c in doc["claims"]] == [c.key for c in ALL_CLAIMS]
     verdicts = ("holds", "does not hold", "inconclusive")
     assert all(c["verdict"] in verdicts and c["paired_verdict"] in verdicts for c in doc["claims"])
     table = (out / "responsibility_table.md").read_text()
-    assert table.count("| SAA1 |") == 4 + 3 and "**" in table
+    assert table.count("| SAA1 |") == len(ALL_CLAIMS) + 3 and "**" in table
     # docs/results.md: only the "responsibility" section is written, figures copied.
     docs = tmp_path / "docs"
     docs.mkdir()

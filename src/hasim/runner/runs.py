@@ -64,9 +64,10 @@ __all__ = [
     "with_seed",
 ]
 
-RESULTS_SCHEMA_VERSION: int = 2
+RESULTS_SCHEMA_VERSION: int = 3
 """Version of the row layout; part of every run id, so a new layout never reuses old rows.
-2: vertical deviation figures (``mean_vertical_deviation_ft_*``)."""
+2: vertical deviation figures (``mean_vertical_deviation_ft_*``). 3: manned-UAS encounter
+figures of airspace runs (``n_encounters``, ``enc_*``)."""
 
 META_SCHEMA: bytes = b"hasim.results_schema"
 """Parquet key-value metadata key: :data:`RESULTS_SCHEMA_VERSION` of the row."""

@@ -282,6 +282,7 @@ def simulate_worlds(
     pilots: PilotSet,
     rng: np.random.Generator,
     durations_s: Sequence[float],
+    recorder: Recorder | None = None,
 ) -> list[SimResult]:
     """Simulate W independent worlds, each for its own duration; one result per world.
 
@@ -298,6 +299,8 @@ def simulate_worlds(
             is not used).
         rng: must not be drawn from (greedy pilots); see :class:`RandomDrawError`.
         durations_s: (W,) simulated time of each world, s.
+        recorder: as for :func:`simulate`, for every world (a world that has ended
+            is recorded on with its aircraft inactive).
 
     Raises:
         ValueError: ``durations_s`` does not have one positive duration per world.
@@ -307,7 +310,7 @@ def simulate_worlds(
         raise ValueError(f"simulate_worlds: need {state.n_worlds} positive durations")
     steps = [round(d / params.dt_s) for d in durations_s]
     before = rng.bit_generator.state
-    result, ended = _simulate(state, plan, params, pilots, rng, None, None, steps)
+    result, ended = _simulate(state, plan, params, pilots, rng, recorder, None, steps)
     if state.n_worlds > 1 and rng.bit_generator.state != before:
         raise RandomDrawError(
             "a pilot policy drew random numbers: worlds batched in one call cannot each "

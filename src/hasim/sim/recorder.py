@@ -20,7 +20,7 @@ import pyarrow.parquet as pq
 from hasim.dynamics.state import AircraftState
 from hasim.types import BoolArray
 
-__all__ = ["SCHEMA", "ParquetRecorder", "Recorder"]
+__all__ = ["SCHEMA", "FanOut", "ParquetRecorder", "Recorder"]
 
 SCHEMA = pa.schema(
     [
@@ -129,3 +129,36 @@ class ParquetRecorder:
         if self._writer is not None:
             self._writer.close()
         self._tmp.unlink(missing_ok=True)
+
+
+class FanOut:
+    """Several recorders in the engine's one recorder slot, each at its own period.
+
+    The engine calls :meth:`record` every ``dt_s`` (``every_s``); a child whose period is
+    n steps gets the instants a run with it alone would give it (the start, then every
+    n steps).
+    """
+
+    def __init__(self, recorders: Sequence[Recorder], dt_s: float) -> None:
+        self.every_s = dt_s
+        self.children = [(r, max(1, round(r.every_s / dt_s))) for r in recorders]
+        self.calls = 0
+
+    def record(self, state: AircraftState, in_los: BoolArray) -> None:
+        """Hand the instant to the children whose period it is."""
+        for r, n in self.children:
+            if self.calls % n == 0:
+                r.record(state, in_los)
+        self.calls += 1
+
+    def close(self) -> None:
+        """Close every child."""
+        for r, _ in self.children:
+            r.close()
+
+    def abort(self) -> None:
+        """Abort every child that can be aborted."""
+        for r, _ in self.children:
+            abort = getattr(r, "abort", None)
+            if callable(abort):
+                abort()

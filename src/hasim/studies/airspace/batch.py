@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from hasim.runner.batching import world_bytes_estimate
+from hasim.studies.airspace.interaction import encounter_tracker
 from hasim.studies.airspace.run import (
     AirspaceRunConfig,
     expand,
@@ -50,19 +51,26 @@ def simulate_airspace_batch(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> lis
         raise ValueError("airspace batch: the seeds' worlds differ in their number of aircraft")
     durations = [e.scenario.sim.duration_s for e in exps]
     t1 = time.perf_counter()
+    tracker = encounter_tracker(
+        built.state, built.plan, built.params, cfg.levels.horizon_nm, durations
+    )
+    t_ref = time.perf_counter()
     rng = np.random.default_rng(0)  # not drawn from (simulate_worlds checks)
-    results = simulate_worlds(built.state, built.plan, built.params, built.pilots, rng, durations)
+    results = simulate_worlds(
+        built.state, built.plan, built.params, built.pilots, rng, durations, tracker
+    )
     t2 = time.perf_counter()
     timings = {
         "batch_worlds": len(seeds),
         "expand_build_s": round(t1 - t0, 6),
-        "simulate_s": round(t2 - t1, 6),
-        "sim_s_per_wall_s": round(sum(durations) / (t2 - t1), 3) if t2 > t1 else None,
+        "reference_s": round(t_ref - t1, 6),
+        "simulate_s": round(t2 - t_ref, 6),
+        "sim_s_per_wall_s": round(sum(durations) / (t2 - t_ref), 3) if t2 > t_ref else None,
         **{f"{k}_s": round(v, 6) for k, v in results[0].timings_s.items()},
     }
     return [
-        run_summary(cfg, s, e, ids, r, timings)
-        for s, e, ids, r in zip(seeds, exps, built.world_ids, results, strict=True)
+        run_summary(cfg, s, e, ids, r, tracker.world(w, ids), timings)
+        for w, (s, e, ids, r) in enumerate(zip(seeds, exps, built.world_ids, results, strict=True))
     ]
 
 

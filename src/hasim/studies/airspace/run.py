@@ -288,15 +288,17 @@ def simulate_airspace(
         The outcome; ``summary`` holds :func:`hasim.sim.summary.summarize`'s keys plus
         ``mode``, ``resolver``, ``seed``, ``pilots``, ``duration_s``, ``duration_rule``,
         ``mean_extra_path_nm_manned``/``_uas``, ``uas_completion``, the level counts
-        ``n_level{k}_assigned``/``n_level{k}`` and ``timings`` (nested: wall times and
-        simulated seconds per wall second; not a result).
+        ``n_level{k}_assigned``/``n_level{k}``, the manned-UAS ``encounters`` and their
+        scalar figures (:mod:`hasim.studies.airspace.interaction`) and ``timings``
+        (nested: wall times and simulated seconds per wall second; not a result).
 
     Raises:
         hasim.io.UserError: the trained pilots cannot be loaded (``pilots = "trained"``).
     """
     from hasim.scenarios.build import build_scenario
     from hasim.sim.engine import simulate
-    from hasim.sim.recorder import ParquetRecorder
+    from hasim.sim.recorder import FanOut, ParquetRecorder
+    from hasim.studies.airspace.interaction import encounter_tracker
 
     t0 = time.perf_counter()
     exp = expanded or expand(cfg, seed)
@@ -315,25 +317,27 @@ def simulate_airspace(
     elif snapshot_s is not None and snapshot_s > 0.0:  # a snapshot only
         recorder = _SnapshotRecorder(snapshot_s, snapshot_s)
     rng = np.random.default_rng(exp.engine_seed)
+    duration = exp.scenario.sim.duration_s
+    tracker = encounter_tracker(
+        built.state, built.plan, built.params, cfg.levels.horizon_nm, [duration]
+    )
+    t_ref = time.perf_counter()
+    both = FanOut([tracker] if recorder is None else [tracker, recorder], dt)
     try:
-        result = simulate(
-            built.state, built.plan, built.params, built.pilots, rng, recorder, progress
-        )
+        result = simulate(built.state, built.plan, built.params, built.pilots, rng, both, progress)
     except BaseException:
-        if recorder is not None:
-            recorder.abort()
+        both.abort()
         raise
+    both.close()
     if recorder is not None:
-        recorder.close()
         snapshot = snapshot or recorder.snapshot
     t2 = time.perf_counter()
     timings = {
         "expand_build_s": round(t1 - t0, 6),
-        "simulate_s": round(t2 - t1, 6),
-        "sim_s_per_wall_s": (
-            round(exp.scenario.sim.duration_s / (t2 - t1), 3) if t2 > t1 else None
-        ),
+        "reference_s": round(t_ref - t1, 6),
+        "simulate_s": round(t2 - t_ref, 6),
+        "sim_s_per_wall_s": round(duration / (t2 - t_ref), 3) if t2 > t_ref else None,
         **{f"{k}_s": round(v, 6) for k, v in result.timings_s.items()},
     }
-    out = run_summary(cfg, seed, exp, built.ids, result, timings)
+    out = run_summary(cfg, seed, exp, built.ids, result, tracker.world(0, built.ids), timings)
     return AirspaceOutcome(out, exp, built, snapshot)

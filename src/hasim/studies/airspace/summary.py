@@ -13,6 +13,7 @@ import numpy as np
 
 from hasim import __version__
 from hasim.dynamics.state import MANNED, UAS
+from hasim.studies.airspace.interaction import encounter_figures
 from hasim.types import FloatArray
 from hasim.units import m_to_nm
 
@@ -33,6 +34,7 @@ def run_summary(
     exp: Expanded,
     ids: tuple[str, ...],
     result: SimResult,
+    encounters: list[dict[str, Any]],
     timings: dict[str, Any],
 ) -> dict[str, Any]:
     """The run's summary (``summary.json``) from its (W = 1) engine result.
@@ -40,7 +42,9 @@ def run_summary(
     Keys: :func:`hasim.sim.summary.summarize`'s, plus ``mode``, ``resolver``, ``seed``,
     ``pilots``, ``duration_s``, ``duration_rule``, ``mean_extra_path_nm_manned``/``_uas``,
     ``uas_completion``, the level counts ``n_level{k}_assigned``/``n_level{k}``, each
-    manned aircraft's ``assigned_level``/``level`` and ``timings`` (as given).
+    manned aircraft's ``assigned_level``/``level``, the scalar encounter figures
+    (``n_encounters``, ``enc_*``) and the per-encounter rows ``encounters``
+    (:mod:`hasim.studies.airspace.interaction`), and ``timings`` (as given).
     """
     out: dict[str, Any] = {
         "run": "airspace",
@@ -69,5 +73,7 @@ def run_summary(
     for i, lvl_a, lvl_f in zip(manned_ix, exp.assigned_levels, exp.flown_levels, strict=True):
         out["aircraft"][i]["assigned_level"] = int(lvl_a)
         out["aircraft"][i]["level"] = int(lvl_f)
+    out.update(encounter_figures(encounters))
+    out["encounters"] = encounters
     out["timings"] = timings
     return out

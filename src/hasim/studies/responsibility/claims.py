@@ -34,8 +34,10 @@ from hasim.stats import FigureStats, mean_interval
 from hasim.studies.airspace.levels import Mode
 
 __all__ = [
+    "ALL_CLAIMS",
     "CLAIMS",
     "EMPTY",
+    "ENCOUNTER_CLAIMS",
     "FIGURES",
     "RESOLVER_LABELS",
     "SUMMARY_FIGURES",
@@ -92,6 +94,12 @@ SUMMARY_FIGURES: tuple[str, ...] = (
     "los_events_manned_manned",
     "nmac_events_manned_uas",
     "uas_completed",
+    "n_encounters",
+    "enc_mean_manned_deviation_norm",
+    "enc_mean_uas_deviation_norm",
+    "enc_mean_min_separation_norm",
+    "enc_time_in_zone_s",
+    "enc_los",
 )
 """Figures reported per (mode, resolver) in the study's ``summary.json``."""
 Verdict = Literal["holds", "does not hold", "inconclusive"]
@@ -99,7 +107,8 @@ Verdict = Literal["holds", "does not hold", "inconclusive"]
 
 @dataclass(frozen=True)
 class Claim:
-    """A qualitative claim of paper IV-B: ``lower`` has a smaller figure than every ``higher``."""
+    """A qualitative claim of paper IV-B: ``lower`` has a smaller figure than every ``higher``
+    (with ``sense`` -1: a larger one; ``lower`` is the mode the claim favours)."""
 
     key: str
     text: str
@@ -107,6 +116,8 @@ class Claim:
     lower: Mode
     higher: tuple[Mode, ...]
     paper_figure: str
+    sense: int = 1
+    """1: ``lower`` has the smaller figure; -1: the larger (a separation: more is safer)."""
 
 
 CLAIMS: tuple[Claim, ...] = (
@@ -144,6 +155,48 @@ CLAIMS: tuple[Claim, ...] = (
     ),
 )
 """The paper's four claims (IV-B), each checked per resolver."""
+ENCOUNTER_CLAIMS: tuple[Claim, ...] = (
+    Claim(
+        "enc_manned_deviation",
+        "Per encounter: manned aircraft deviate more when only they are responsible than "
+        "when it is shared",
+        "enc_mean_manned_deviation_norm",
+        "shared",
+        ("manned",),
+        "Fig. 18",
+    ),
+    Claim(
+        "enc_uas_deviation",
+        "Per encounter: UAS deviate more when only they are responsible than when it is shared",
+        "enc_mean_uas_deviation_norm",
+        "shared",
+        ("uas",),
+        "Fig. 19",
+    ),
+    Claim(
+        "enc_separation",
+        "Per encounter: the closest manned-UAS approach is widest when responsibility is shared",
+        "enc_mean_min_separation_norm",
+        "shared",
+        ("manned", "uas"),
+        "Fig. 21",
+        sense=-1,
+    ),
+    Claim(
+        "enc_time_in_zone",
+        "Per encounter: the time inside the UAS's protected zone is shortest when "
+        "responsibility is shared",
+        "enc_time_in_zone_s",
+        "shared",
+        ("manned", "uas"),
+        "Fig. 21",
+    ),
+)
+"""Claims 1, 2 and 4 judged on the manned-UAS encounters (issue 14; figures of
+:mod:`hasim.studies.airspace.interaction`): the per-run means over the same encounters in
+every mode, so the paired difference per seed is the mean of the encounters' differences."""
+ALL_CLAIMS: tuple[Claim, ...] = (*CLAIMS, *ENCOUNTER_CLAIMS)
+"""Every claim the study judges, the paper's four first."""
 
 
 def compare_less(a: FigureStats, b: FigureStats) -> Verdict:
@@ -220,16 +273,17 @@ def evaluate_claims(
     resolvers: Sequence[str],
     paired: Mapping[tuple[str, str, str, str], FigureStats] | None = None,
 ) -> list[ClaimResult]:
-    """Check :data:`CLAIMS` for every resolver (a mode missing from ``stats`` has no data).
+    """Check :data:`ALL_CLAIMS` for every resolver (a mode missing from ``stats`` has no data).
 
     Args:
         stats: (mode, resolver) -> figure -> statistics of the runs.
         resolvers: resolvers to check, in order.
         paired: (figure, higher mode, lower mode, resolver) -> statistics of the per-seed
-            difference higher - lower (for the paired verdicts; absent: inconclusive).
+            difference ``sense x (higher - lower)`` (:func:`paired_differences`; for the
+            paired verdicts; absent: inconclusive).
     """
     out = []
-    for claim in CLAIMS:
+    for claim in ALL_CLAIMS:
         for res in resolvers:
             low = stats.get((claim.lower, res), {}).get(claim.figure, EMPTY)
             comps: list[dict[str, Any]] = []
@@ -238,7 +292,8 @@ def evaluate_claims(
             for hi in claim.higher:
                 high = stats.get((hi, res), {}).get(claim.figure, EMPTY)
                 diff = (paired or {}).get((claim.figure, hi, claim.lower, res), EMPTY)
-                verdicts.append(compare_less(low, high))
+                less = compare_less(low, high) if claim.sense > 0 else compare_less(high, low)
+                verdicts.append(less)
                 pverdicts.append(paired_verdict(diff))
                 comps.append(
                     {
@@ -255,7 +310,8 @@ def evaluate_claims(
 def paired_differences(
     rows: Sequence[Mapping[str, Any]], resolvers: Sequence[str]
 ) -> dict[tuple[str, str, str, str], FigureStats]:
-    """Per-seed differences (higher - lower mode) of every claim's figure.
+    """Per-seed differences ``sense x (higher - lower mode)`` of every claim's figure
+    (positive: in the claim's favour).
 
     Args:
         rows: the study's result rows (``mode``, ``resolver``, ``seed`` and the figures).
@@ -266,7 +322,7 @@ def paired_differences(
     """
     value = {(r["mode"], r["resolver"], r["seed"]): r for r in rows}
     out: dict[tuple[str, str, str, str], FigureStats] = {}
-    for claim in CLAIMS:
+    for claim in ALL_CLAIMS:
         for res in resolvers:
             for hi in claim.higher:
                 diffs = []
@@ -276,6 +332,6 @@ def paired_differences(
                         continue
                     a, b = row.get(claim.figure), low.get(claim.figure)
                     if a is not None and b is not None:
-                        diffs.append(float(a) - float(b))
+                        diffs.append(claim.sense * (float(a) - float(b)))
                 out[(claim.figure, hi, claim.lower, res)] = mean_interval(diffs)
     return out

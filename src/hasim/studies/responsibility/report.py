@@ -103,6 +103,14 @@ def fmt_stats(s: FigureStats) -> str:
     return f"{_num(s.mean)} [{_num(s.ci_low)}, {_num(s.ci_high)}]"
 
 
+def _unit(figure: str) -> str:
+    """Unit of a figure from its name's suffix (``_norm``: separation minima)."""
+    for suffix, unit in (("_norm", "(separation minima)"), ("_s", "s"), ("_nm", "nm")):
+        if figure.endswith(suffix):
+            return unit
+    return ""
+
+
 def claims_markdown(
     results: Sequence[ClaimResult],
     stats: Stats,
@@ -125,8 +133,11 @@ def claims_markdown(
         "the other mode's, *does not hold* when entirely above, *inconclusive* when they "
         "overlap (or a group has < 2 runs). Verdict (paired): the same seed flies the same "
         "traffic in every mode, so the 95% interval of the per-seed difference (other mode "
-        "minus claimed mode) is above 0 (*holds*), below 0 (*does not hold*) or contains 0 "
-        "(*inconclusive*); it removes the traffic's seed-to-seed variance.",
+        "minus claimed mode; for a separation, claimed minus other) is above 0 (*holds*), "
+        "below 0 (*does not hold*) or contains 0 (*inconclusive*); it removes the traffic's "
+        "seed-to-seed variance. The *per encounter* claims use the manned-UAS encounters of "
+        "each seed (the same pairs in every mode): the run's mean over them "
+        '(docs/responsibility.md, "Manned-UAS encounters").',
         "",
         "| Paper claim | Resolver | Ours: mean [95% interval] | Paired difference "
         "[95% interval] | Verdict (intervals) | Verdict (paired) |",
@@ -134,13 +145,18 @@ def claims_markdown(
     ]
     for r in results:
         c = r.claim
-        unit = FIGURES.get(c.figure, ("", "", ""))[1]
+        unit = FIGURES.get(c.figure, ("", "", ""))[1] or _unit(c.figure)
         ours = "; ".join(
             f"{m} {fmt_stats(stats.get((m, r.resolver), {}).get(c.figure, EMPTY))}"
             for m in (c.lower, *c.higher)
         )
         diffs = "; ".join(
-            f"{comp['higher']} - {c.lower}: " + fmt_stats(FigureStats.from_doc(comp["paired"]))
+            (
+                f"{comp['higher']} - {c.lower}: "
+                if c.sense > 0
+                else f"{c.lower} - {comp['higher']}: "
+            )
+            + fmt_stats(FigureStats.from_doc(comp["paired"]))
             for comp in r.comparisons
         )
         lines.append(

@@ -1,0 +1,228 @@
+"""Manned-UAS encounters and their figures (issue 14, items 1-2)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hasim.dynamics.state import MANNED, AircraftState
+from hasim.pilots.base import PilotSet
+from hasim.pilots.level0 import Level0
+from hasim.scenarios.build import build_scenario
+from hasim.scenarios.loader import parse_scenario
+from hasim.sim.engine import simulate
+from hasim.sim.recorder import FanOut
+from hasim.studies.airspace.interaction import (
+    EncounterTracker,
+    InteractionParams,
+    encounter_figures,
+    encounter_tracker,
+)
+from hasim.studies.airspace.run import parse_airspace_run, simulate_airspace
+from hasim.types import BoolArray
+from hasim.units import ft_to_m, kt_to_mps, m_to_ft, m_to_nm, nm_to_m
+
+KT = kt_to_mps(1.0)
+
+
+def _scenario(
+    uas_y_nm: float,
+    manned_alt_ft: float = 20000.0,
+    equipped: str = "uas",
+    uas_alt_ft: float = 20000.0,
+) -> Any:
+    """A UAS flying east and a manned aircraft flying west towards it, 40 nm apart."""
+    return parse_scenario(
+        {
+            "name": "pair",
+            "sim": {"duration_s": 600.0},
+            "saa": {"resolver": "mvp", "equipped": equipped},
+            "aircraft": [
+                {
+                    "id": "u",
+                    "kind": "uas",
+                    "x_nm": -20.0,
+                    "y_nm": uas_y_nm,
+                    "alt_ft": uas_alt_ft,
+                    "waypoints": [{"x_nm": 60.0, "y_nm": uas_y_nm, "alt_ft": uas_alt_ft}],
+                },
+                {
+                    "id": "m",
+                    "kind": "manned",
+                    "x_nm": 20.0,
+                    "y_nm": 0.0,
+                    "alt_ft": manned_alt_ft,
+                    "speed_kt": 300.0,
+                    "destination": {"x_nm": -60.0, "y_nm": 0.0, "alt_ft": manned_alt_ft},
+                },
+            ],
+        }
+    )
+
+
+def _level0(built: Any) -> PilotSet:
+    return PilotSet((Level0(),), np.where(built.state.kind == MANNED, 0, -1))
+
+
+def _run(cfg: Any, horizon_nm: float = 10.0) -> tuple[Any, EncounterTracker, Any]:
+    b = build_scenario(cfg)
+    tr = encounter_tracker(b.state, b.plan, b.params, horizon_nm, [cfg.sim.duration_s])
+    res = simulate(b.state, b.plan, b.params, _level0(b), np.random.default_rng(0), tr)
+    return b, tr, res
+
+
+def test_head_on_encounter_window_and_figures_agree_with_the_engine() -> None:
+    b, tr, res = _run(_scenario(uas_y_nm=0.0))
+    (row,) = tr.world(0, b.ids)
+    assert (row["manned"], row["uas"]) == ("m", "u")
+    # Reference: closing at 300 kt + the UAS's cruise speed from 40 nm; the pilots' 10 nm
+    # horizon is crossed first (the UAS zone is 6.5 nm): t_in = the first step at <= 10 nm.
+    v_uas = float(b.state.speed[0, 0])
+    closing = 300.0 * KT + v_uas
+    t_in = math.ceil((nm_to_m(40.0) - nm_to_m(10.0)) / closing)
+    assert row["ref_t_in_s"] == pytest.approx(t_in, abs=1.0)
+    assert row["ref_min_separation_norm"] < 0.05  # head on at one level: the reference collides
+    # The run's figures are the engine's own pair metrics (an independent computation).
+    m = res.metrics
+    assert m.pair_i.size == 1
+    assert row["min_horizontal_nm"] == pytest.approx(m_to_nm(float(m.pair_min_h_m[0])), abs=1e-6)
+    assert row["min_vertical_ft"] == pytest.approx(m_to_ft(float(m.pair_min_v_m[0])), abs=1e-6)
+    assert row["los"] == bool(m.pair_los_events[0] > 0) and row["nmac"] == bool(
+        m.pair_nmac_events[0] > 0
+    )
+    assert row["time_in_los_s"] == pytest.approx(float(m.time_in_los_s.sum()))
+    assert not row["los"]  # the UAS resolved (MVP)
+    assert row["min_separation_norm"] >= 1.0 and row["intrusion"] == 0.0
+    assert row["uas_max_deviation_nm"] > 0.5 and row["uas_off_track_s"] > 0.0  # it manoeuvred
+    norm = max(row["uas_max_deviation_nm"] / 5.0, row["uas_max_vertical_deviation_ft"] / 1000.0)
+    assert row["uas_deviation_norm"] == pytest.approx(norm, rel=1e-5)
+    assert row["manned_max_deviation_nm"] == 0.0 and row["manned_off_track_s"] == 0.0  # level-0
+    assert row["manned_level"]
+
+
+def test_unresolved_run_is_its_own_reference() -> None:
+    """Nobody resolving and level-0 pilots: the run is the reference (no deviation)."""
+    b, tr, _ = _run(_scenario(uas_y_nm=0.0, equipped="none"))
+    (row,) = tr.world(0, b.ids)
+    assert row["min_separation_norm"] == pytest.approx(row["ref_min_separation_norm"])
+    for who in ("manned", "uas"):
+        assert row[f"{who}_max_deviation_nm"] == 0.0
+        assert row[f"{who}_max_vertical_deviation_ft"] == 0.0
+        assert row[f"{who}_off_track_s"] == 0.0
+    assert row["los"] and row["nmac"] and row["intrusion"] > 0.95
+    assert row["time_in_zone_s"] > row["time_in_los_s"] > 0.0
+
+
+SIX_NM_FT = m_to_ft(nm_to_m(6.0))
+
+
+@pytest.mark.parametrize(
+    ("uas_y_nm", "alt_ft", "uas_alt_ft", "hit"),
+    [
+        (9.5, 20000.0, 20000.0, True),  # passes at 9.5 nm: inside the 10 nm horizon
+        (10.5, 20000.0, 20000.0, False),  # outside the horizon and the zone
+        (7.5, 5000.0 + SIX_NM_FT, 5000.0, True),  # 6 nm above, 7.5 nm aside: 9.6 nm in 3D
+        (8.5, 5000.0 + SIX_NM_FT, 5000.0, False),  # 8.5 nm aside: 10.4 nm, outside
+        (6.0, 21000.0, 20000.0, True),  # inside the zone (and the horizon)
+    ],
+)
+def test_encounter_volume(uas_y_nm: float, alt_ft: float, uas_alt_ft: float, hit: bool) -> None:
+    b, tr, _ = _run(_scenario(uas_y_nm, alt_ft, equipped="none", uas_alt_ft=uas_alt_ft))
+    assert len(tr.world(0, b.ids)) == (1 if hit else 0)
+
+
+def test_zone_without_the_horizon() -> None:
+    """A 1 nm horizon: only the UAS zone (6.5 nm / 1800 ft ellipsoid) defines encounters."""
+    for y, hit in ((6.4, True), (6.6, False)):
+        b, tr, _ = _run(_scenario(y, equipped="none"), horizon_nm=1.0)
+        assert len(tr.world(0, b.ids)) == (1 if hit else 0)
+
+
+def test_encounters_are_the_same_in_every_mode() -> None:
+    from hasim.studies.responsibility.study import QUICK_TRAFFIC
+
+    traffic = QUICK_TRAFFIC
+    keys = []
+    for mode in ("manned", "shared", "uas"):
+        cfg = parse_airspace_run(
+            {"mode": mode, "resolver": "fasano", "duration_s": 900.0, "pilots": "level0",
+             "traffic": traffic},
+            "test",
+        )  # fmt: skip
+        s = simulate_airspace(cfg, 3).summary
+        keys.append([(r["manned"], r["uas"], r["ref_t_in_s"], r["ref_t_out_s"])
+                     for r in s["encounters"]])  # fmt: skip
+        assert s["n_encounters"] == len(s["encounters"])
+    assert keys[0] == keys[1] == keys[2] and len(keys[0]) > 0
+
+
+def _row(**kw: Any) -> dict[str, Any]:
+    base: dict[str, Any] = {
+        "los": False,
+        "nmac": False,
+        "time_in_los_s": 0.0,
+        "time_in_zone_s": 0.0,
+        "intrusion": 0.0,
+        "manned_level": True,
+        "min_separation_norm": 2.0,
+        "manned_deviation_norm": 0.0,
+        "uas_deviation_norm": 0.0,
+        "manned_max_deviation_nm": 0.0,
+        "manned_max_vertical_deviation_ft": 0.0,
+        "manned_off_track_s": 0.0,
+        "uas_max_deviation_nm": 0.0,
+        "uas_max_vertical_deviation_ft": 0.0,
+        "uas_off_track_s": 0.0,
+    }
+    return {**base, **kw}
+
+
+def test_encounter_figures_worked() -> None:
+    rows = [
+        _row(los=True, time_in_los_s=4.0, time_in_zone_s=9.0, intrusion=0.25,
+             min_separation_norm=0.75, manned_max_vertical_deviation_ft=1000.0),
+        _row(nmac=False, time_in_zone_s=1.0, min_separation_norm=1.25, uas_max_deviation_nm=1.0,
+             manned_max_vertical_deviation_ft=500.0),
+        _row(manned_level=False, manned_max_vertical_deviation_ft=9000.0, min_separation_norm=4.0),
+    ]  # fmt: skip
+    f = encounter_figures(rows)
+    assert (f["n_encounters"], f["n_encounters_level"], f["enc_los"], f["enc_nmac"]) == (3, 2, 1, 0)
+    assert f["enc_time_in_los_s"] == 4.0 and f["enc_time_in_zone_s"] == 10.0
+    assert f["enc_max_intrusion"] == 0.25
+    assert f["enc_mean_min_separation_norm"] == pytest.approx(2.0)  # over all three
+    assert f["enc_mean_manned_max_vertical_deviation_ft"] == 750.0  # the level ones only
+    assert f["enc_mean_uas_max_deviation_nm"] == pytest.approx(1.0 / 3.0)
+    empty = encounter_figures([])
+    assert empty["n_encounters"] == 0 and empty["enc_mean_min_separation_norm"] is None
+    assert empty["enc_max_intrusion"] is None
+
+
+class _Count:
+    def __init__(self, every_s: float) -> None:
+        self.every_s = every_s
+        self.t: list[float] = []
+
+    def record(self, state: AircraftState, in_los: BoolArray) -> None:
+        self.t.append(state.t)
+
+    def close(self) -> None:
+        pass
+
+
+def test_fan_out_gives_each_child_its_own_period() -> None:
+    b = build_scenario(_scenario(0.0, equipped="none"))
+    alone, a, c = _Count(10.0), _Count(10.0), _Count(1.0)
+    pilots = _level0(b)
+    simulate(b.state, b.plan, b.params, pilots, np.random.default_rng(0), alone)
+    simulate(b.state, b.plan, b.params, pilots, np.random.default_rng(0), FanOut([a, c], 1.0))
+    assert a.t == alone.t and len(alone.t) == 61 and len(c.t) == 601
+
+
+def test_interaction_params_from_the_run() -> None:
+    b = build_scenario(_scenario(0.0))
+    p = InteractionParams.of(b.params, 7.5)
+    assert p.horizon_m == nm_to_m(7.5) and p.pre_s == b.params.saa.lookahead_s
+    assert p.zone_v_m == pytest.approx(ft_to_m(1800.0)) and p.los_h_m == pytest.approx(nm_to_m(5.0))
