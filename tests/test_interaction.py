@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hasim.dynamics.state import MANNED, AircraftState
 from hasim.pilots.base import PilotSet
@@ -20,6 +22,7 @@ from hasim.studies.airspace.interaction import (
     InteractionParams,
     encounter_figures,
     encounter_tracker,
+    simplify,
 )
 from hasim.studies.airspace.run import parse_airspace_run, simulate_airspace
 from hasim.types import BoolArray
@@ -226,3 +229,62 @@ def test_interaction_params_from_the_run() -> None:
     p = InteractionParams.of(b.params, 7.5)
     assert p.horizon_m == nm_to_m(7.5) and p.pre_s == b.params.saa.lookahead_s
     assert p.zone_v_m == pytest.approx(ft_to_m(1800.0)) and p.los_h_m == pytest.approx(nm_to_m(5.0))
+
+
+def test_saa_overrides_reach_the_scenario_and_keep_old_ids() -> None:
+    from hasim.runner.runs import run_id
+    from hasim.scenarios.loader import ScenarioError
+    from hasim.studies.airspace.run import expand
+
+    base = {"mode": "shared", "resolver": "mvp", "pilots": "level0", "duration_s": 60.0}
+    cfg = parse_airspace_run({**base, "saa": {"lookahead_s": 20.0}}, "test")
+    saa = expand(cfg, 0).scenario.saa
+    assert (saa.lookahead_s, saa.resolver, saa.equipped) == (20.0, "mvp", "uas")
+    assert saa.zone_horizontal_nm == 6.5  # the fields not given keep the defaults
+    plain = parse_airspace_run(base, "test")
+    assert "saa" not in plain.model_dump(exclude_none=True)  # old run ids unchanged
+    assert run_id(plain.model_dump(mode="json", exclude_none=True), 0, "airspace") != run_id(
+        cfg.model_dump(mode="json", exclude_none=True), 0, "airspace"
+    )
+    with pytest.raises(ScenarioError, match=r"saa\.lookahead_s"):
+        parse_airspace_run({**base, "saa": {"lookahead_s": 0.0}}, "test")
+    with pytest.raises(ScenarioError, match=r"saa\.resolver"):
+        parse_airspace_run({**base, "saa": {"resolver": "mvp"}}, "test")  # the mode's field
+
+
+def test_presets() -> None:
+    from hasim.runner.sweep import SweepError
+    from hasim.studies.responsibility.study import PRESETS, preset_config, study_base_config
+
+    assert set(PRESETS) == {"paper", "interaction"}
+    assert preset_config("interaction")["saa"] == {"lookahead_s": 20.0}
+    assert study_base_config(preset="paper") == study_base_config()  # the default, same ids
+    inter = study_base_config({"saa": {"zone_horizontal_nm": 7.0}}, preset="interaction")
+    assert inter["saa"] == {"lookahead_s": 20.0, "zone_horizontal_nm": 7.0}  # merged
+    with pytest.raises(SweepError, match="--preset 'nope': unknown"):
+        study_base_config(preset="nope")
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(st.tuples(*(st.floats(-1e4, 1e4, allow_nan=False),) * 3), min_size=2, max_size=30),
+    st.floats(0.5, 500.0),
+)
+def test_simplified_track_stays_within_tolerance(pts: list[tuple[float, ...]], tol: float) -> None:
+    line = np.asarray(pts, dtype=float)
+    out = simplify(line, tol)
+    assert np.array_equal(out[0], line[0]) and np.array_equal(out[-1], line[-1])
+    assert all(any(np.array_equal(v, w) for w in line) for v in out)  # a subset of vertices
+    # every dropped vertex is within tol (3D) of the simplified polyline
+    seg_a, seg_b = out[:-1], out[1:]
+    d = seg_b - seg_a
+    rel = line[:, None, :] - seg_a[None]
+    length2 = np.einsum("sk,sk->s", d, d)
+    u = np.clip(np.einsum("psk,sk->ps", rel, d) / np.where(length2 > 0, length2, 1.0), 0, 1)
+    dist = np.linalg.norm(rel - u[..., None] * d[None], axis=-1).min(axis=1)
+    assert np.all(dist <= tol * (1 + 1e-9) + 1e-6)
+
+
+def test_a_straight_track_keeps_its_ends() -> None:
+    line = np.linspace([0.0, 0.0, 0.0], [1e5, 2e4, 300.0], 200)
+    assert simplify(line, 1.0).shape == (2, 3)

@@ -83,6 +83,13 @@ def responsibility_command(
     config: Annotated[
         Path | None, typer.Option("--config", help="Base run config TOML (AirspaceRunConfig).")
     ] = None,
+    preset: Annotated[
+        str | None,
+        typer.Option(
+            help="A shipped base config: paper (the default) or interaction (UAS look 20 s "
+            "ahead); --config fields override it."
+        ),
+    ] = None,
     pilots: Annotated[
         str | None, typer.Option(help="trained (default) or level0 (stand-in for levels 1, 2).")
     ] = None,
@@ -119,6 +126,7 @@ def responsibility_command(
                 modes=_split("--modes", modes),
                 resolvers=_split("--resolvers", resolvers),
                 base=_base(config),
+                preset=preset,
                 quick=quick,
                 duration_s=duration_s,
                 pilots=pilots,

@@ -55,16 +55,21 @@ __all__ = [
     "OFF_TRACK_V_M",
     "POST_S",
     "SAMPLE_S",
+    "SIMPLIFY_TOL_M",
     "EncounterTracker",
     "InteractionParams",
     "ReferenceScan",
     "encounter_figures",
     "encounter_tracker",
     "reference_inputs",
+    "simplify",
 ]
 
 SAMPLE_S: float = 5.0
-"""Period of the reference positions kept for the reference tracks, s."""
+"""Period of the reference positions kept for the manned reference tracks, s."""
+SIMPLIFY_TOL_M: float = 5.0
+"""The reference tracks keep the vertices that matter to within this distance, m
+(:func:`simplify`): far below the 0.1 nm (185 m) and 100 ft (30 m) off-track limits."""
 POST_S: float = 300.0
 """Window after the reference's last instant inside, s (the pilots' return to clearance)."""
 OFF_TRACK_H_M: float = nm_to_m(0.1)
@@ -139,6 +144,36 @@ def encounter_tracker(
     return EncounterTracker(ref, p)
 
 
+def simplify(line: FloatArray, tol_m: float) -> FloatArray:
+    """The vertices of a polyline that matter (Ramer-Douglas-Peucker, 3D, tolerance m).
+
+    Every dropped vertex lies within ``tol_m`` of the kept polyline's segment that
+    spans it, so distances to the result differ from distances to ``line`` by at most
+    ``tol_m``. The first and last vertex are kept.
+    """
+    n = line.shape[0]
+    if n <= 2:
+        return line
+    keep = np.zeros(n, bool)
+    keep[[0, n - 1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        seg = line[b] - line[a]
+        rel = line[a + 1 : b] - line[a]
+        length2 = float(seg @ seg)
+        u = np.clip(rel @ seg / length2, 0.0, 1.0) if length2 > 0 else np.zeros(b - a - 1)
+        d = np.linalg.norm(rel - u[:, None] * seg, axis=1)
+        k = int(np.argmax(d))
+        if d[k] > tol_m:
+            keep[a + 1 + k] = True
+            stack += [(a, a + 1 + k), (a + 1 + k, b)]
+    out: FloatArray = line[keep]
+    return out
+
+
 def _polylines(
     t: FloatArray, pos: FloatArray, w: IntArray, a: IntArray, lo: FloatArray, hi: FloatArray
 ) -> list[FloatArray]:
@@ -166,7 +201,7 @@ def _reference_tracks(
         if k.size:
             lines = _polylines(np.asarray(t), np.stack(pos), w[k], cols[k], lo[k], hi[k])
             for j, line in zip(k, lines, strict=True):
-                tracks[j] = line
+                tracks[j] = simplify(line, SIMPLIFY_TOL_M)
     return tracks
 
 

@@ -48,6 +48,7 @@ __all__ = [
     "AUTO_DURATION_MARGIN_S",
     "AirspaceOutcome",
     "AirspaceRunConfig",
+    "AirspaceSaa",
     "Expanded",
     "Snapshot",
     "auto_duration_s",
@@ -64,6 +65,23 @@ AUTO_DURATION_MARGIN_S: float = 300.0
 """...plus this many seconds, rounded up to a whole minute."""
 
 
+class AirspaceSaa(BaseModel):
+    """``[saa]`` of an airspace run: the UAS's sense-and-avoid parameters (absent: the
+    scenario defaults, docs/scenarios.md; the resolver and who is equipped are the mode's).
+
+    Attributes:
+        lookahead_s: conflict detection look-ahead, s (default 120).
+        zone_horizontal_nm: protected zone's horizontal semi-axis R_h, nm (default 6.5).
+        zone_vertical_ft: its vertical semi-axis R_v, ft (default 1800).
+    """
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+    lookahead_s: float | None = Field(None, gt=0, le=3600, description="Look-ahead, s.")
+    zone_horizontal_nm: float | None = Field(None, gt=0, le=100, description="R_h, nm.")
+    zone_vertical_ft: float | None = Field(None, gt=0, le=20000, description="R_v, ft.")
+
+
 class AirspaceRunConfig(BaseModel):
     """One crowded-airspace run (``hasim airspace --config FILE.toml``; docs/responsibility.md).
 
@@ -77,6 +95,7 @@ class AirspaceRunConfig(BaseModel):
             when the policies are not available; the assignment is still drawn).
         levels: the level mix of the manned pilots (:class:`LevelMix`).
         traffic: the synthetic traffic generator's parameters (docs/traffic.md).
+        saa: the UAS's SAA look-ahead and zone (:class:`AirspaceSaa`; absent: defaults).
         kernels: the engine's kernels, ``"numpy"`` or ``"compiled"`` (``[sim] kernels``;
             absent: automatic, compiled for the paper's runs; the same results,
             docs/benchmarks.md "Kernels").
@@ -94,6 +113,7 @@ class AirspaceRunConfig(BaseModel):
     kernels: Literal["numpy", "compiled"] | None = Field(
         None, description='Engine kernels: "numpy" or "compiled" (absent: automatic).'
     )
+    saa: AirspaceSaa | None = Field(None, description="UAS sense-and-avoid parameters.")
 
 
 def parse_airspace_run(data: Mapping[str, Any], source: str = "<airspace>") -> AirspaceRunConfig:
@@ -186,6 +206,8 @@ def expand(cfg: AirspaceRunConfig, seed: int) -> Expanded:
     duration = cfg.duration_s if cfg.duration_s is not None else auto_duration_s(moded)
     engine_seed = int(engine_ss.generate_state(1, np.uint32)[0])
     data = moded.model_dump(mode="json", exclude_none=True)
+    if cfg.saa is not None:
+        data["saa"] = {**data.get("saa", {}), **cfg.saa.model_dump(exclude_none=True)}
     data["name"] = f"airspace_{cfg.mode}_{cfg.resolver}_seed{seed}"
     data["description"] = (
         f"{data.get('description', '')} | hasim airspace: mode {cfg.mode}, resolver "

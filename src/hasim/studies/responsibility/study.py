@@ -30,11 +30,13 @@ from hasim.studies.responsibility.report import SUMMARY_FILE, TABLE_FILE, analys
 __all__ = [
     "DEFAULT_RESOLVERS",
     "DEFAULT_SEEDS",
+    "PRESETS",
     "QUICK_DURATION_S",
     "QUICK_SEEDS",
     "QUICK_TRAFFIC",
     "ResponsibilityStudy",
     "plan_responsibility",
+    "preset_config",
     "run_responsibility_study",
     "study_base_config",
 ]
@@ -68,12 +70,43 @@ def _names(flag: str, values: Sequence[str], known: Sequence[str]) -> list[str]:
     return out
 
 
+PRESETS: tuple[str, ...] = ("paper", "interaction")
+"""Shipped base configs (``presets/<name>.toml``; docs/responsibility.md, "Presets")."""
+
+
+def preset_config(name: str) -> dict[str, Any]:
+    """The base run config of a shipped preset (a TOML under the package).
+
+    Raises:
+        SweepError: no such preset.
+    """
+    import tomllib
+    from importlib import resources
+
+    if name not in PRESETS:
+        raise SweepError(f"--preset {name!r}: unknown; known: {', '.join(PRESETS)}")
+    text = resources.files("hasim.studies.responsibility").joinpath(f"presets/{name}.toml")
+    data: dict[str, Any] = tomllib.loads(text.read_text(encoding="utf-8"))
+    return data
+
+
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``over`` on ``base``, table by table."""
+    out = copy.deepcopy(dict(base))
+    for k, v in over.items():
+        out[k] = (
+            _merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
+        )
+    return out
+
+
 def study_base_config(
     base: Mapping[str, Any] | None = None,
     *,
     quick: bool = False,
     duration_s: float | None = None,
     pilots: str | None = None,
+    preset: str | None = None,
 ) -> dict[str, Any]:
     """The resolved base run config of a study (an ``AirspaceRunConfig`` without mode, resolver).
 
@@ -83,13 +116,14 @@ def study_base_config(
         quick: fill unset traffic fields from :data:`QUICK_TRAFFIC` and an unset
             duration with :data:`QUICK_DURATION_S`.
         duration_s: overrides ``duration_s``. pilots: overrides ``pilots``.
+        preset: a shipped base config (:data:`PRESETS`) that ``base`` then overrides.
 
     Raises:
-        hasim.io.UserError: the config does not validate.
+        hasim.io.UserError: the config does not validate, or an unknown preset.
     """
     from hasim.runner.runs import get_run_kind
 
-    data = copy.deepcopy(dict(base or {}))
+    data = _merge(preset_config(preset) if preset else {}, base or {})
     for key in ("mode", "resolver"):
         data.pop(key, None)
     if quick:
@@ -185,6 +219,7 @@ def run_responsibility_study(
     force: bool = False,
     observer: SweepObserver | None = None,
     batch: int | None = None,
+    preset: str | None = None,
 ) -> ResponsibilityStudy:
     """{manned, shared, uas} x resolvers x seeds through the study runner, then the report.
 
@@ -204,13 +239,14 @@ def run_responsibility_study(
             :func:`hasim.runner.run_sweep` (``batch``: seeds per engine call; the same
             results for every value).
         trajectories: also write each run's trajectories.
+        preset: a shipped base config (:data:`PRESETS`), which ``base`` overrides.
 
     Raises:
         hasim.io.UserError: a bad config or spec, trained pilots requested but not
             available, an unusable backend or directory; nothing is written then.
         hasim.runner.sweep.SweepAborted: the backend stopped part-way (rerun to resume).
     """
-    cfg = study_base_config(base, quick=quick, duration_s=duration_s, pilots=pilots)
+    cfg = study_base_config(base, quick=quick, duration_s=duration_s, pilots=pilots, preset=preset)
     if seeds is None:
         seeds = QUICK_SEEDS if quick else DEFAULT_SEEDS
     plan = plan_responsibility(cfg, seeds, modes, resolvers, trajectories=trajectories)
