@@ -19,11 +19,10 @@ from hasim.sim.engine import simulate
 from hasim.sim.recorder import FanOut
 from hasim.studies.airspace.interaction import (
     EncounterTracker,
-    InteractionParams,
     encounter_figures,
     encounter_tracker,
-    simplify,
 )
+from hasim.studies.airspace.reference import InteractionParams, ReferenceMemo, simplify
 from hasim.studies.airspace.run import parse_airspace_run, simulate_airspace
 from hasim.types import BoolArray
 from hasim.units import ft_to_m, kt_to_mps, m_to_ft, m_to_nm, nm_to_m
@@ -288,3 +287,32 @@ def test_simplified_track_stays_within_tolerance(pts: list[tuple[float, ...]], t
 def test_a_straight_track_keeps_its_ends() -> None:
     line = np.linspace([0.0, 0.0, 0.0], [1e5, 2e4, 300.0], 200)
     assert simplify(line, 1.0).shape == (2, 3)
+
+
+def test_memoised_references_give_the_same_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    import hasim.sim.engine as engine
+
+    cfg = _scenario(uas_y_nm=0.0)
+    b = build_scenario(cfg)
+    memo = ReferenceMemo(4)
+    calls: list[int] = []
+    real = engine.simulate_worlds
+
+    def counted(*args: Any, **kw: Any) -> Any:
+        calls.append(1)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(engine, "simulate_worlds", counted)
+    rows = []
+    for _ in range(2):
+        tr = encounter_tracker(b.state, b.plan, b.params, 10.0, [600.0], ["k"], memo)
+        simulate(b.state, b.plan, b.params, _level0(b), np.random.default_rng(0), tr)
+        rows.append(tr.world(0, b.ids))
+    assert len(calls) == 1 and rows[0] == rows[1]  # the second came from the memo
+    fresh = encounter_tracker(b.state, b.plan, b.params, 10.0, [600.0], None, None)
+    simulate(b.state, b.plan, b.params, _level0(b), np.random.default_rng(0), fresh)
+    assert fresh.world(0, b.ids) == rows[0] and len(calls) == 2
+    small = ReferenceMemo(1)
+    small.put("a", memo.get("k"))  # type: ignore[arg-type]
+    small.put("b", memo.get("k"))  # type: ignore[arg-type]
+    assert small.get("a") is None and small.get("b") is not None  # least recently used out

@@ -14,6 +14,7 @@ Frame: x east, y north, z up (altitude above the box floor), metres. Heading
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -112,6 +113,18 @@ class AircraftState:
         """A copy with some fields replaced (the state itself is never mutated)."""
         return dataclasses.replace(self, **changes)
 
+    def take_worlds(self, worlds: Sequence[int]) -> AircraftState:
+        """The worlds ``worlds``, in that order (copies)."""
+        idx = np.asarray(worlds, dtype=np.int64)
+        return AircraftState(
+            self.t,
+            **{
+                f.name: getattr(self, f.name)[idx]
+                for f in dataclasses.fields(self)
+                if f.name != "t"
+            },
+        )
+
     def world(self, w: int) -> AircraftState:
         """World ``w`` alone (W = 1; copies)."""
         return AircraftState(
@@ -165,6 +178,11 @@ class FlightPlan:
     start: FloatArray
     waypoints: FloatArray
     n_waypoints: IntArray
+
+    def take_worlds(self, worlds: Sequence[int]) -> FlightPlan:
+        """The plans of the worlds ``worlds``, in that order (copies)."""
+        idx = np.asarray(worlds, dtype=np.int64)
+        return FlightPlan(self.start[idx], self.waypoints[idx], self.n_waypoints[idx])
 
     def current_target(self, wp_index: IntArray) -> FloatArray:
         """(W, N, 3) position of waypoint ``wp_index`` (clipped to the last valid one)."""

@@ -24,7 +24,7 @@ from hasim.studies.airspace.run import (
     parse_airspace_run,
     simulate_airspace,
 )
-from hasim.studies.airspace.summary import run_summary
+from hasim.studies.airspace.summary import reference_key, run_summary
 
 __all__ = ["AIRSPACE_RUN", "simulate_airspace_batch"]
 
@@ -51,8 +51,9 @@ def simulate_airspace_batch(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> lis
         raise ValueError("airspace batch: the seeds' worlds differ in their number of aircraft")
     durations = [e.scenario.sim.duration_s for e in exps]
     t1 = time.perf_counter()
+    keys = [reference_key(cfg, s) for s in seeds]
     tracker = encounter_tracker(
-        built.state, built.plan, built.params, cfg.levels.horizon_nm, durations
+        built.state, built.plan, built.params, cfg.levels.horizon_nm, durations, keys
     )
     t_ref = time.perf_counter()
     rng = np.random.default_rng(0)  # not drawn from (simulate_worlds checks)

@@ -39,7 +39,7 @@ from hasim.scenarios.fields import ResolverName
 from hasim.scenarios.loader import parse_scenario, read_toml, validate_model
 from hasim.scenarios.schema import ScenarioConfig
 from hasim.studies.airspace.levels import LevelMix, Mode, apply_mode, assign_levels
-from hasim.studies.airspace.summary import run_summary
+from hasim.studies.airspace.summary import reference_key, run_summary
 from hasim.types import BoolArray, FloatArray, Int8Array
 from hasim.units import ft_to_m, kt_to_mps, nm_to_m
 
@@ -341,8 +341,9 @@ def simulate_airspace(
     rng = np.random.default_rng(exp.engine_seed)
     duration = exp.scenario.sim.duration_s
     tracker = encounter_tracker(
-        built.state, built.plan, built.params, cfg.levels.horizon_nm, [duration]
-    )
+        built.state, built.plan, built.params, cfg.levels.horizon_nm, [duration],
+        [reference_key(cfg, seed)],
+    )  # fmt: skip
     t_ref = time.perf_counter()
     both = FanOut([tracker] if recorder is None else [tracker, recorder], dt)
     try:

@@ -7,6 +7,7 @@ that both write the same keys in the same order.
 
 from __future__ import annotations
 
+import json
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -21,7 +22,20 @@ if TYPE_CHECKING:
     from hasim.sim.engine import SimResult
     from hasim.studies.airspace.run import AirspaceRunConfig, Expanded
 
-__all__ = ["run_summary"]
+__all__ = ["reference_key", "run_summary"]
+
+_NOT_IN_REFERENCE: tuple[str, ...] = ("mode", "resolver", "pilots", "kernels", "record_every_s")
+"""Run config fields the reference run does not depend on (every manned aircraft flies
+level-0 there, nobody resolves, and the kernels give the same bits)."""
+
+
+def reference_key(cfg: AirspaceRunConfig, seed: int) -> str:
+    """What the run's reference (:mod:`hasim.studies.airspace.interaction`) depends on:
+    the config without :data:`_NOT_IN_REFERENCE`, and the seed (canonical JSON)."""
+    data = cfg.model_dump(mode="json", exclude_none=True)
+    for key in _NOT_IN_REFERENCE:
+        data.pop(key, None)
+    return json.dumps({"config": data, "seed": seed}, sort_keys=True, separators=(",", ":"))
 
 
 def _mean_nm(values: FloatArray) -> float | None:
