@@ -255,3 +255,14 @@ def test_study_cli_bad_input(
     code, _, stderr = invoke(app, args)
     assert code == 2 and stderr.startswith("error: ") and message in stderr
     assert not out.exists()
+
+
+def test_study_cli_bad_set_exits_2_with_one_line(app: typer.Typer, tmp_path: Path) -> None:
+    out = tmp_path / "study"
+    for bad in ("saa.lookahead_s=-5", "mode=shared", "saa.lookahead_s=20,20", "nope"):
+        code, stdout, stderr = invoke(
+            app, ["study", "responsibility", "--quick", "--set", bad, "--out", str(out)]
+        )
+        assert code == 2, (bad, stdout, stderr)
+        assert "--set" in stderr and len(stderr.strip().splitlines()) == 1, stderr
+        assert not out.exists()

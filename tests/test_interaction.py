@@ -256,10 +256,10 @@ def test_presets() -> None:
     from hasim.studies.responsibility.study import PRESETS, preset_config, study_base_config
 
     assert set(PRESETS) == {"paper", "interaction"}
-    assert preset_config("interaction")["saa"] == {"lookahead_s": 20.0}
+    assert preset_config("interaction")["saa"] == {"lookahead_s": 10.0}
     assert study_base_config(preset="paper") == study_base_config()  # the default, same ids
     inter = study_base_config({"saa": {"zone_horizontal_nm": 7.0}}, preset="interaction")
-    assert inter["saa"] == {"lookahead_s": 20.0, "zone_horizontal_nm": 7.0}  # merged
+    assert inter["saa"] == {"lookahead_s": 10.0, "zone_horizontal_nm": 7.0}  # merged
     with pytest.raises(SweepError, match="--preset 'nope': unknown"):
         study_base_config(preset="nope")
 

@@ -414,3 +414,55 @@ def test_study_base_config_quick_and_overrides() -> None:
     assert study_base_config(None, pilots="level0")["pilots"] == "level0"
     with pytest.raises(ScenarioError, match=r"traffic\.n_mannd"):
         study_base_config({"traffic": {"n_mannd": 3}})
+
+
+# ---------------------------------------------------------------- sensitivity (--set)
+
+
+def test_plan_with_sets_sweeps_configurations() -> None:
+    from hasim.runner.sweep import SweepError
+
+    base = study_base_config(None, quick=True, pilots="level0")
+    plain = plan_responsibility(base, [0, 1], ["shared", "manned"], ["fasano"])
+    again = plan_responsibility(base, [0, 1], ["shared", "manned"], ["fasano"], sets={})
+    assert [r.run_id for r in plain.runs] == [r.run_id for r in again.runs]  # ids unchanged
+    swept = plan_responsibility(
+        base, [0, 1], ["shared", "manned"], ["fasano"], sets={"saa.lookahead_s": [20.0, 60.0]}
+    )
+    assert len(swept.runs) == 2 * 2 * 2 and len({r.run_id for r in swept.runs}) == 8
+    assert list(swept.sets) == ["saa.lookahead_s", "mode", "resolver"]
+    assert swept.runs[0].params == {"saa.lookahead_s": 20.0, "mode": "shared", "resolver": "fasano"}
+    assert json.loads(swept.runs[-1].config_json)["saa"] == {"lookahead_s": 60.0}
+    assert not {r.run_id for r in swept.runs} & {r.run_id for r in plain.runs}
+    with pytest.raises(SweepError, match=r"saa\.lookahead_s=-1\.0.*lookahead_s"):
+        plan_responsibility(base, [0], sets={"saa.lookahead_s": [-1.0]})
+    with pytest.raises(SweepError, match="--set mode"):
+        plan_responsibility(base, [0], sets={"mode": ["shared"]})
+    with pytest.raises(SweepError, match="no values"):
+        plan_responsibility(base, [0], sets={"traffic.uas.count": []})
+
+
+def test_sensitivity_study_judges_every_configuration(tmp_path: Path) -> None:
+    kw: dict[str, Any] = {"quick": True, "resolvers": ["fasano"], "pilots": PILOTS, "n_jobs": 1}
+    sens = run_responsibility_study(
+        tmp_path / "sens", sets={"saa.lookahead_s": [20.0, 120.0]}, **kw
+    )
+    one = run_responsibility_study(tmp_path / "one", base={"saa": {"lookahead_s": 20.0}}, **kw)
+    doc = json.loads((tmp_path / "sens" / "summary.json").read_text())
+    assert [c["labels"] for c in doc["sensitivity"]] == [
+        {"saa.lookahead_s": 20.0},
+        {"saa.lookahead_s": 120.0},
+    ]
+    assert all(len(c["claims"]) == len(ALL_CLAIMS) * 1 and c["n_runs"] == 6
+               for c in doc["sensitivity"])  # fmt: skip
+    # the main table and figures are the first configuration's: the same as its own study
+    strip = [{k: v for k, v in c.items()} for c in sens.report["claims"]]
+    assert strip == one.report["claims"] and doc["configuration"] == {"saa.lookahead_s": 20.0}
+    first = doc["sensitivity"][0]["claims"]
+    assert [c["paired_verdict"] for c in first] == [
+        c["paired_verdict"] for c in one.report["claims"]
+    ]
+    table = (tmp_path / "sens" / "sensitivity_table.md").read_text()
+    assert table.count("| saa.lookahead_s=20.0 |") == len(ALL_CLAIMS)
+    assert table.count("| saa.lookahead_s=120.0 |") == len(ALL_CLAIMS)
+    assert png_size(tmp_path / "sens" / "sensitivity.png")[0] > 300

@@ -33,7 +33,7 @@ from hasim.cli.common import EXIT_ABORTED, SweepBar, fail, print_study_summary
 from hasim.cli.options import DOCS_DIR, BatchOption, DocsDirOption, WriteDocsOption
 from hasim.io import UserError
 from hasim.runner.backends import BACKENDS
-from hasim.runner.sweep import SweepAborted, SweepError, parse_seeds
+from hasim.runner.sweep import SweepAborted, SweepError, parse_seeds, parse_sets
 
 __all__ = ["register", "responsibility_command", "study_app"]
 
@@ -83,10 +83,21 @@ def responsibility_command(
     config: Annotated[
         Path | None, typer.Option("--config", help="Base run config TOML (AirspaceRunConfig).")
     ] = None,
+    sets: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            "-s",
+            help="PATH=V1,V2,... a run-config field to sweep (saa.lookahead_s, "
+            "traffic.uas.count; repeat for a cartesian product): the claims are judged per "
+            "configuration in DIR/sensitivity_table.md.",
+            show_default=False,
+        ),
+    ] = None,
     preset: Annotated[
         str | None,
         typer.Option(
-            help="A shipped base config: paper (the default) or interaction (UAS look 20 s "
+            help="A shipped base config: paper (the default) or interaction (UAS look 10 s "
             "ahead); --config fields override it."
         ),
     ] = None,
@@ -118,6 +129,7 @@ def responsibility_command(
     err = Console(stderr=True)
     try:
         seed_list = parse_seeds(seeds) if seeds is not None else None
+        swept = parse_sets(sets or [])
         bar = SweepBar(err)
         try:
             res = run_responsibility_study(
@@ -127,6 +139,7 @@ def responsibility_command(
                 resolvers=_split("--resolvers", resolvers),
                 base=_base(config),
                 preset=preset,
+                sets=swept or None,
                 quick=quick,
                 duration_s=duration_s,
                 pilots=pilots,
@@ -155,6 +168,8 @@ def responsibility_command(
             soft_wrap=True,
         )
     console.print(f"figures, summary.json, {res.table_path.name} -> {out}", highlight=False)
+    if swept:
+        console.print(f"per configuration: {out / 'sensitivity_table.md'}", highlight=False)
     if write_docs:
         from hasim.studies.responsibility.report import write_responsibility_docs
 

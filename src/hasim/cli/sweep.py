@@ -12,7 +12,7 @@ resume); 2 for a bad scenario, spec, backend or directory, with nothing written.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -21,13 +21,7 @@ from hasim.cli.common import EXIT_ABORTED, SweepBar, fail, print_study_summary
 from hasim.cli.options import BatchOption
 from hasim.io import UserError
 from hasim.runner.backends import BACKENDS
-from hasim.runner.sweep import (
-    SweepAborted,
-    SweepError,
-    parse_seeds,
-    parse_set,
-    run_sweep,
-)
+from hasim.runner.sweep import SweepAborted, parse_seeds, parse_sets, run_sweep
 
 __all__ = ["register", "sweep_command"]
 
@@ -75,12 +69,7 @@ def sweep_command(
     """Run the cartesian product of --set values times --seeds into DIR (resumable)."""
     err = Console(stderr=True)
     try:
-        parsed: dict[str, list[Any]] = {}
-        for text in sets or []:
-            name, values = parse_set(text)
-            if name in parsed:
-                raise SweepError(f"--set {name}: given twice")
-            parsed[name] = values
+        parsed = parse_sets(sets or [])
         seed_list = parse_seeds(seeds) if seeds is not None else None
         if seed_list is None:
             from hasim.scenarios.loader import load_scenario

@@ -51,6 +51,7 @@ __all__ = [
     "SweepObserver",
     "parse_seeds",
     "parse_set",
+    "parse_sets",
     "parse_value",
     "plan_sweep",
     "run_plan",
@@ -123,6 +124,21 @@ def parse_set(text: str) -> tuple[str, list[Any]]:
     if any(not r.strip() for r in raw):
         raise SweepError(f"--set {text!r}: empty value (expected PATH=VALUE[,VALUE...])")
     return name, [parse_value(r) for r in raw]
+
+
+def parse_sets(texts: Sequence[str]) -> dict[str, list[Any]]:
+    """Every ``--set`` of a command line (:func:`parse_set`), in order.
+
+    Raises:
+        SweepError: a malformed ``--set``, or one path given twice.
+    """
+    out: dict[str, list[Any]] = {}
+    for text in texts:
+        name, values = parse_set(text)
+        if name in out:
+            raise SweepError(f"--set {name}: given twice")
+        out[name] = values
+    return out
 
 
 def parse_seeds(text: str) -> list[int]:

@@ -15,10 +15,11 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from hasim.stats import FigureStats
 
-__all__ = ["DPI", "FIG_SIZE_IN", "bar_figure"]
+__all__ = ["DPI", "FIG_SIZE_IN", "VERDICT_COLOURS", "bar_figure", "verdict_grid"]
 
 FIG_SIZE_IN: tuple[float, float] = (6.4, 4.0)
 """Figure size, inches."""
@@ -93,3 +94,46 @@ def bar_figure(
         fig.text(0.01, 0.005, note, fontsize=5.5, color="0.35", ha="left", va="bottom")
     fig.tight_layout(rect=(0.0, bottom + 0.06, 1.0, 1.0))
     return fig
+
+
+VERDICT_COLOURS: dict[str, str] = {
+    "holds": "#3a9d3a",
+    "does not hold": "#c83c3c",
+    "inconclusive": "#c8c8c8",
+}
+"""Cell colours of :func:`verdict_grid`."""
+
+
+def verdict_grid(
+    verdicts: Sequence[Sequence[str]],
+    rows: Sequence[str],
+    cols: Sequence[str],
+    title: str,
+) -> Figure:
+    """A grid of verdicts (``"holds"``, ``"does not hold"``, ``"inconclusive"``): one row
+    per configuration, one column per claim and resolver, the verdict in each cell.
+
+    Args:
+        verdicts: (rows, cols) verdict strings.
+        rows, cols: the labels.
+        title: the figure title.
+    """
+    n_r, n_c = len(rows), len(cols)
+    fig = Figure(figsize=(max(6.0, 0.55 * n_c + 3.0), max(2.5, 0.45 * n_r + 2.2)))
+    ax = fig.add_subplot(1, 1, 1)
+    for i, row in enumerate(verdicts):
+        for j, v in enumerate(row):
+            ax.add_patch(_cell_patch(j, n_r - 1 - i, VERDICT_COLOURS.get(v, "white")))
+            short = {"holds": "H", "does not hold": "N", "inconclusive": "?"}.get(v, "")
+            ax.text(j + 0.5, n_r - 0.5 - i, short, ha="center", va="center", fontsize=8)
+    ax.set_xlim(0, n_c)
+    ax.set_ylim(0, n_r)
+    ax.set_xticks(np.arange(n_c) + 0.5, list(cols), rotation=60, ha="right", fontsize=7)
+    ax.set_yticks(np.arange(n_r) + 0.5, list(reversed(rows)), fontsize=8)
+    ax.set_title(f"{title}\nH holds, N does not hold, ? inconclusive", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def _cell_patch(x: float, y: float, colour: str) -> Rectangle:
+    return Rectangle((x, y), 1.0, 1.0, facecolor=colour, edgecolor="white")

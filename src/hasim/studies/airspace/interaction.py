@@ -101,13 +101,12 @@ class EncounterTracker:
         self.ref_min_sep = cat([r.min_sep for r in refs] + [[]]).astype(float)
         self.manned_level = cat([r.manned_level for r in refs] + [[]]).astype(bool)
         self.lo, self.hi = self.t_in - p.pre_s, self.t_out + p.post_s
-        self.k = np.arange(self.w.size)
         # (E, K, 3) reference tracks of the manned aircraft, then of the UAS
         self.tracks = [
             _stacked([t for r in refs for t in r.tracks_m]),
             _stacked([t for r in refs for t in r.tracks_u]),
         ]
-        e = self.k.size
+        e = self.w.size
         self.min_h, self.min_v, self.min_sep = (np.full(e, np.inf) for _ in range(3))
         self.los, self.nmac = np.zeros(e, bool), np.zeros(e, bool)
         self.time_los, self.time_zone = np.zeros(e), np.zeros(e)
@@ -119,7 +118,7 @@ class EncounterTracker:
         p = self.p
         dt = p.dt_s if self.started else 0.0
         self.started = True
-        if self.k.size == 0:
+        if self.w.size == 0:
             return
         h, v, both = _separation(state, self.w, self.m, self.u)
         self.min_h = np.where(both, np.minimum(self.min_h, h), self.min_h)
@@ -133,7 +132,7 @@ class EncounterTracker:
         zone = both & ((h / p.zone_h_m) ** 2 + (v / p.zone_v_m) ** 2 < 1.0)
         self.time_zone += np.where(zone, dt, 0.0)
         window = (self.lo <= state.t) & (state.t <= self.hi)
-        e = self.k.size
+        e = self.w.size
         for g, (a, tracks) in enumerate(zip((self.m, self.u), self.tracks, strict=True)):
             rows = np.flatnonzero(window & state.active[self.w, a])
             if rows.size == 0:
@@ -158,7 +157,7 @@ class EncounterTracker:
 
     def world(self, w: int, ids: Sequence[str]) -> list[dict[str, Any]]:
         """The encounters of world ``w`` as JSON-ready rows (aviation units), by pair."""
-        e = self.k.size
+        e = self.w.size
         rows = []
         for j in np.flatnonzero(self.w == w):
             rows.append(

@@ -31,6 +31,14 @@ from hasim.studies.responsibility.claims import (
     paired_differences,
     resolver_label,
 )
+from hasim.studies.responsibility.sensitivity import (
+    SENSITIVITY_TABLE,
+    config_docs,
+    config_names,
+    evaluate_configs,
+    select,
+    write_sensitivity,
+)
 from hasim.studies.results_doc import RESULTS_FILE, update_section
 from hasim.viz.encounter_plots import save_png
 from hasim.viz.study_plots import DPI, bar_figure
@@ -191,7 +199,13 @@ def analyse_study(
     modes = list(doc["sets"]["mode"])
     resolvers = list(doc["sets"]["resolver"])
     rows = [] if table is None else table.to_pylist()
-    groups = aggregate(root)
+    all_groups = aggregate(root)
+    names = config_names(doc["sets"])
+    # a sensitivity study: the figures and the main table are those of its first
+    # configuration; every configuration's verdicts go to sensitivity_table.md
+    first = {n: doc["sets"][n][0] for n in names}
+    groups = [g for g in all_groups if all(g.params[n] == v for n, v in first.items())]
+    rows = select(rows, first)
     stats: dict[tuple[str, str], dict[str, FigureStats]] = {}
     group_docs = []
     for g in groups:
@@ -232,6 +246,18 @@ def analyse_study(
         "table": TABLE_FILE,
         "notes": notes,
     }
+    if names:
+        all_rows = [] if table is None else table.to_pylist()
+        configs = evaluate_configs(all_groups, all_rows, names, resolvers)
+        text, fig = write_sensitivity(root, configs, resolvers)
+        atomic_write_text(root / SENSITIVITY_TABLE, text)
+        figures["sensitivity"] = fig
+        report["figures"]["sensitivity"] = fig.name
+        report["configuration"] = first
+        report["sensitivity"] = config_docs(configs)
+        notes = [*notes, f"Figures and this table: the first configuration, {first}; every "
+                 f"configuration's verdicts: {SENSITIVITY_TABLE}."]  # fmt: skip
+        report["notes"] = notes
     atomic_write_text(root / SUMMARY_FILE, json_text(report))
     atomic_write_text(root / TABLE_FILE, claims_markdown(claims, stats, modes, resolvers, notes))
     return report, figures, claims

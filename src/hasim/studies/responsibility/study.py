@@ -13,15 +13,18 @@ numbers (:mod:`hasim.studies.responsibility.claims`,
 from __future__ import annotations
 
 import copy
+import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hasim.io import UserError
 from hasim.runner.runs import make_kind_run
 from hasim.runner.study import StudyPlan
 from hasim.runner.sweep import StudySummary, SweepError, SweepObserver, run_plan
 from hasim.scenarios.fields import known_resolver_names
+from hasim.scenarios.loader import split_path
 from hasim.scenarios.tomlw import dumps
 from hasim.studies.airspace.levels import MODES
 from hasim.studies.responsibility.claims import ClaimResult
@@ -146,34 +149,90 @@ def study_base_config(
     return resolved
 
 
+def _set_path(data: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
+    """``data`` with the table field at dotted ``path`` set to ``value`` (a copy)."""
+    out = copy.deepcopy(data)
+    node = out
+    parts = [str(x) for x in split_path(path)]
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise SweepError(f"--set {path}: {part!r} is not a table of the run config")
+    node[parts[-1]] = value
+    return out
+
+
 def plan_responsibility(
     base: Mapping[str, Any],
     seeds: Sequence[int],
     modes: Sequence[str] = MODES,
     resolvers: Sequence[str] = DEFAULT_RESOLVERS,
     *,
+    sets: Mapping[str, Sequence[Any]] | None = None,
     trajectories: bool = False,
     details: bool = True,
 ) -> StudyPlan:
-    """The runs of a study: resolvers x modes x seeds (seeds innermost), kind ``"airspace"``.
+    """The runs of a study: [sets x] resolvers x modes x seeds (seeds innermost), kind
+    ``"airspace"``.
+
+    Args:
+        base: the resolved base run config.
+        seeds, modes, resolvers: what is swept for every configuration.
+        sets: run-config field path (``saa.lookahead_s``, ``traffic.uas.count``) ->
+            values: the sensitivity configurations, their cartesian product (outermost);
+            their values label the rows (columns named by the path).
 
     Raises:
-        SweepError: no or unknown or repeated modes, resolvers or seeds.
+        SweepError: no or unknown or repeated modes, resolvers or seeds; a swept path
+            that is ``mode``, ``resolver`` or ``seed``, given twice or without values;
+            a value its field refuses (one line naming it); two values that give the
+            same runs.
     """
+    from hasim.runner.runs import get_run_kind, normalize_path
+
     modes = _names("--modes", modes, MODES)
     resolvers = _names("--resolvers", resolvers, known_resolver_names())
     seeds = sorted({int(s) for s in seeds})
     if not seeds:
         raise SweepError("--seeds: no seeds")
-    runs = [
-        make_kind_run(_KIND, {**base, "mode": m, "resolver": r}, seed, {"mode": m, "resolver": r})
-        for r in resolvers
-        for m in modes
-        for seed in seeds
-    ]
+    names: list[str] = []
+    for raw in sets or {}:
+        name = normalize_path(raw)
+        if name in ("mode", "resolver", "seed") or name in names:
+            raise SweepError(f"--set {name}: not a sweepable field here (or given twice)")
+        if not list((sets or {})[raw]):
+            raise SweepError(f"--set {name}: no values")
+        names.append(name)
+    combos = list(itertools.product(*[list(v) for v in (sets or {}).values()]))
+    kind = get_run_kind(_KIND)
+    runs = []
+    for combo in combos:
+        labels = dict(zip(names, combo, strict=True))
+        cfg = dict(base)
+        for name, value in labels.items():
+            cfg = _set_path(cfg, name, value)
+        try:
+            kind.validate({**cfg, "mode": modes[0], "resolver": resolvers[0]}, "--set")
+        except UserError as exc:
+            raise SweepError(f"--set {', '.join(f'{k}={v!r}' for k, v in labels.items())}: "
+                             f"{exc}") from None  # fmt: skip
+        for r in resolvers:
+            for m in modes:
+                params = {**labels, "mode": m, "resolver": r}
+                for seed in seeds:
+                    runs.append(
+                        make_kind_run(_KIND, {**cfg, "mode": m, "resolver": r}, seed, params)
+                    )
+    if len({r.run_id for r in runs}) < len(runs):
+        raise SweepError(f"--set {', '.join(names)}: two values give the same runs (duplicates)")
+    values = {name: [c[i] for c in combos] for i, name in enumerate(names)}
     return StudyPlan(
         base_config=dict(base),
-        sets={"mode": list(modes), "resolver": list(resolvers)},
+        sets={
+            **{n: list(dict.fromkeys(v)) for n, v in values.items()},
+            "mode": list(modes),
+            "resolver": list(resolvers),
+        },
         seeds=tuple(seeds),
         runs=tuple(runs),
         trajectories=trajectories,
@@ -220,6 +279,7 @@ def run_responsibility_study(
     observer: SweepObserver | None = None,
     batch: int | None = None,
     preset: str | None = None,
+    sets: Mapping[str, Sequence[Any]] | None = None,
 ) -> ResponsibilityStudy:
     """{manned, shared, uas} x resolvers x seeds through the study runner, then the report.
 
@@ -240,6 +300,9 @@ def run_responsibility_study(
             results for every value).
         trajectories: also write each run's trajectories.
         preset: a shipped base config (:data:`PRESETS`), which ``base`` overrides.
+        sets: sensitivity configurations (run-config path -> values; see
+            :func:`plan_responsibility`); the claims are judged per configuration
+            (``sensitivity_table.md``, :mod:`hasim.studies.responsibility.sensitivity`).
 
     Raises:
         hasim.io.UserError: a bad config or spec, trained pilots requested but not
@@ -249,7 +312,7 @@ def run_responsibility_study(
     cfg = study_base_config(base, quick=quick, duration_s=duration_s, pilots=pilots, preset=preset)
     if seeds is None:
         seeds = QUICK_SEEDS if quick else DEFAULT_SEEDS
-    plan = plan_responsibility(cfg, seeds, modes, resolvers, trajectories=trajectories)
+    plan = plan_responsibility(cfg, seeds, modes, resolvers, sets=sets, trajectories=trajectories)
     if cfg["pilots"] == "trained":
         from hasim.studies.airspace.run import trained_pilots_available
 
