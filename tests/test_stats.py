@@ -68,3 +68,20 @@ def test_stable_round_worked_values() -> None:
     assert stable_round([0.2, 0.2], 500, 2) == 1
     with pytest.raises(ValueError, match="window"):
         stable_round(rates, 500, 1)
+
+
+def test_seeds_for_a_paired_difference() -> None:
+    from hasim.stats import mean_interval, paired_sd, seeds_for_difference
+
+    assert seeds_for_difference(1.0, 0.5) == 34  # normal approximation: 31.4
+    assert seeds_for_difference(1.0, -0.5) == 34  # two-sided
+    assert seeds_for_difference(2.0, 1.0) == 34  # only sd / delta matters
+    n = seeds_for_difference(1.0, 0.2)
+    assert n is not None and 190 < n < 200  # ((1.96 + 0.84) / 0.2)^2 = 196.2, + t
+    assert seeds_for_difference(1.0, 0.0) is None and seeds_for_difference(0.0, 1.0) == 2
+    assert seeds_for_difference(1.0, 1e-4, n_max=1000) is None
+    x = np.random.default_rng(1).normal(0.4, 1.5, 25)
+    assert paired_sd(mean_interval(x)) == pytest.approx(float(x.std(ddof=1)), rel=1e-12)
+    assert paired_sd(mean_interval([1.0])) is None
+    with pytest.raises(ValueError, match="finite sd"):
+        seeds_for_difference(float("nan"), 1.0)

@@ -39,6 +39,8 @@ __all__ = [
     "bootstrap_mean_interval",
     "mean_interval",
     "paired_difference",
+    "paired_sd",
+    "seeds_for_difference",
     "wilson_interval",
     "z_value",
 ]
@@ -89,6 +91,56 @@ def mean_interval(values: Sequence[float] | np.ndarray) -> FigureStats:
     t_q = float(stdtrit(n - 1, 0.5 + CONFIDENCE / 2))
     half = t_q * float(x.std(ddof=1)) / math.sqrt(n)
     return FigureStats(n, mean, mean - half, mean + half)
+
+
+def paired_sd(diff: FigureStats) -> float | None:
+    """The standard deviation of the paired differences behind a :func:`mean_interval`
+    (recovered from its half-width: ``half sqrt(n) / t(0.975, n - 1)``)."""
+    if diff.n < 2 or diff.mean is None or diff.ci_high is None:
+        return None
+    from scipy.special import stdtrit
+
+    t_q = float(stdtrit(diff.n - 1, 0.5 + CONFIDENCE / 2))
+    return (diff.ci_high - diff.mean) * math.sqrt(diff.n) / t_q
+
+
+def seeds_for_difference(
+    sd: float, delta: float, power: float = 0.8, confidence: float = CONFIDENCE, n_max: int = 100000
+) -> int | None:
+    """Seeds a paired comparison needs to resolve a mean difference ``delta``.
+
+    The smallest n with ``t(1 - a/2, n - 1) + t(power, n - 1) <= |delta| sqrt(n) / sd``:
+    the paired t-test at level ``1 - confidence`` then rejects "no difference" with
+    probability ``power`` when the true difference is ``delta`` (two-sided; the
+    noncentral t approximated by a shifted central t, the usual sample-size formula).
+    None when ``delta`` is 0 or more than ``n_max`` seeds would be needed.
+
+    Worked case (tested): sd 1, delta 0.5, 80% power at 95%: 34 seeds (the normal
+    approximation ``((1.96 + 0.84) sd / delta)^2`` gives 31.4).
+    """
+    if not (sd >= 0 and math.isfinite(sd) and math.isfinite(delta)):
+        raise ValueError(f"stats: need a finite sd >= 0 and delta (got {sd}, {delta})")
+    if delta == 0:
+        return None
+    if sd == 0:
+        return 2
+    from scipy.special import stdtrit
+
+    def enough(n: int) -> bool:
+        t_a = float(stdtrit(n - 1, 0.5 + confidence / 2))
+        t_b = float(stdtrit(n - 1, power))
+        return t_a + t_b <= abs(delta) * math.sqrt(n) / sd
+
+    if not enough(n_max):
+        return None
+    lo, hi = 2, n_max  # enough(hi) holds; find the smallest
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if enough(mid):
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
 
 
 def z_value(confidence: float = CONFIDENCE) -> float:

@@ -30,7 +30,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from hasim.stats import FigureStats, mean_interval
+from hasim.stats import FigureStats, mean_interval, paired_sd, seeds_for_difference
 from hasim.studies.airspace.levels import Mode
 
 __all__ = [
@@ -248,9 +248,11 @@ class ClaimResult:
         claim: the claim.
         resolver: the resolver name.
         verdict: the combined verdict on the marginal intervals (:func:`compare_less`).
-        comparisons: per higher mode: ``higher``, ``verdict``, ``paired_verdict`` and
-            the paired difference ``paired`` = higher - lower over common seeds (``n``,
-            ``mean``, ``ci95_low``, ``ci95_high``).
+        comparisons: per higher mode: ``higher``, ``verdict``, ``paired_verdict``, the
+            paired difference ``paired`` = higher - lower over common seeds (``n``,
+            ``mean``, ``ci95_low``, ``ci95_high``), its standard deviation ``paired_sd``
+            and ``seeds_for_80pct_power``: the seeds a paired test needs to resolve a
+            difference of the observed size (:func:`hasim.stats.seeds_for_difference`).
         paired_verdict: the combined verdict on the paired differences
             (:func:`paired_verdict`).
     """
@@ -295,12 +297,20 @@ def evaluate_claims(
                 less = compare_less(low, high) if claim.sense > 0 else compare_less(high, low)
                 verdicts.append(less)
                 pverdicts.append(paired_verdict(diff))
+                sd = paired_sd(diff)
+                need = (
+                    seeds_for_difference(sd, diff.mean)
+                    if sd is not None and diff.mean is not None
+                    else None
+                )
                 comps.append(
                     {
                         "higher": hi,
                         "verdict": verdicts[-1],
                         "paired_verdict": pverdicts[-1],
                         "paired": diff.as_doc(),
+                        "paired_sd": None if sd is None else round(sd, 6),
+                        "seeds_for_80pct_power": need,
                     }
                 )
             out.append(ClaimResult(claim, res, combine(verdicts), tuple(comps), combine(pverdicts)))
