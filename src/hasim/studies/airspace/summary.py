@@ -7,13 +7,13 @@ that both write the same keys in the same order.
 
 from __future__ import annotations
 
-import json
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hasim import __version__
 from hasim.dynamics.state import MANNED, UAS
+from hasim.runner.runs import canonical_json
 from hasim.studies.airspace.interaction import encounter_figures
 from hasim.types import FloatArray
 from hasim.units import m_to_nm
@@ -35,7 +35,7 @@ def reference_key(cfg: AirspaceRunConfig, seed: int) -> str:
     data = cfg.model_dump(mode="json", exclude_none=True)
     for key in _NOT_IN_REFERENCE:
         data.pop(key, None)
-    return json.dumps({"config": data, "seed": seed}, sort_keys=True, separators=(",", ":"))
+    return canonical_json({"config": data, "seed": seed})
 
 
 def _mean_nm(values: FloatArray) -> float | None:

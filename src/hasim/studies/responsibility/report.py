@@ -36,7 +36,9 @@ from hasim.studies.responsibility.sensitivity import (
     config_docs,
     config_names,
     evaluate_configs,
+    group_stats,
     select,
+    select_groups,
     write_sensitivity,
 )
 from hasim.studies.results_doc import RESULTS_FILE, update_section
@@ -204,15 +206,12 @@ def analyse_study(
     # a sensitivity study: the figures and the main table are those of its first
     # configuration; every configuration's verdicts go to sensitivity_table.md
     first = {n: doc["sets"][n][0] for n in names}
-    groups = [g for g in all_groups if all(g.params[n] == v for n, v in first.items())]
+    groups = select_groups(all_groups, first)
     rows = select(rows, first)
-    stats: dict[tuple[str, str], dict[str, FigureStats]] = {}
+    stats = group_stats(groups)
     group_docs = []
     for g in groups:
         key = (str(g.params["mode"]), str(g.params["resolver"]))
-        stats[key] = {
-            f: g.figures.get(f, FigureStats(0, None, None, None)) for f in SUMMARY_FIGURES
-        }
         group_docs.append(
             {
                 "mode": key[0],

@@ -21,6 +21,7 @@ from hasim.runner.results import GroupResult
 from hasim.stats import FigureStats
 from hasim.studies.responsibility.claims import (
     ALL_CLAIMS,
+    EMPTY,
     SUMMARY_FIGURES,
     ClaimResult,
     evaluate_claims,
@@ -37,7 +38,9 @@ __all__ = [
     "config_docs",
     "config_names",
     "evaluate_configs",
+    "group_stats",
     "select",
+    "select_groups",
     "sensitivity_markdown",
     "write_sensitivity",
 ]
@@ -92,19 +95,29 @@ def evaluate_configs(
             configs.append(labels)
     out = []
     for labels in configs:
-        stats: dict[tuple[str, str], dict[str, FigureStats]] = {}
-        n_runs = 0
-        for g in groups:
-            if {n: g.params[n] for n in names} != labels:
-                continue
-            key = (str(g.params["mode"]), str(g.params["resolver"]))
-            stats[key] = {f: g.figures.get(f, FigureStats(0, None, None, None)) for f in (
-                *SUMMARY_FIGURES, *(c.figure for c in ALL_CLAIMS))}  # fmt: skip
-            n_runs += g.n_runs
-        mine = select(rows, labels)
-        claims = evaluate_claims(stats, resolvers, paired_differences(mine, resolvers))
-        out.append(ConfigClaims(labels, tuple(claims), n_runs))
+        mine = select_groups(groups, labels)
+        stats = group_stats(mine)
+        claims = evaluate_claims(
+            stats, resolvers, paired_differences(select(rows, labels), resolvers)
+        )
+        out.append(ConfigClaims(labels, tuple(claims), sum(g.n_runs for g in mine)))
     return out
+
+
+def select_groups(groups: Sequence[GroupResult], labels: Mapping[str, Any]) -> list[GroupResult]:
+    """The groups whose swept values are ``labels``."""
+    return [g for g in groups if all(g.params.get(k) == v for k, v in labels.items())]
+
+
+def group_stats(groups: Sequence[GroupResult]) -> dict[tuple[str, str], dict[str, FigureStats]]:
+    """(mode, resolver) -> :data:`SUMMARY_FIGURES` statistics of one configuration's groups
+    (every claim's figure is among them)."""
+    return {
+        (str(g.params["mode"]), str(g.params["resolver"])): {
+            f: g.figures.get(f, EMPTY) for f in SUMMARY_FIGURES
+        }
+        for g in groups
+    }
 
 
 def _cell(c: ClaimResult) -> str:
