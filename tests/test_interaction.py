@@ -256,10 +256,16 @@ def test_presets() -> None:
     from hasim.studies.responsibility.study import PRESETS, preset_config, study_base_config
 
     assert set(PRESETS) == {"paper", "interaction"}
-    assert preset_config("interaction")["saa"] == {"lookahead_s": 10.0}
+    from hasim.scenarios.schema import SaaConfig
+
+    saa = preset_config("interaction")["saa"]
+    assert saa == {"lookahead_s": 10.0, "zone_horizontal_nm": 6.5, "zone_vertical_ft": 1800.0}
+    # the stated zone is the SAA's default (the paper's): only the look-ahead differs
+    default = SaaConfig()
+    assert (default.zone_horizontal_nm, default.zone_vertical_ft) == (6.5, 1800.0)
     assert study_base_config(preset="paper") == study_base_config()  # the default, same ids
     inter = study_base_config({"saa": {"zone_horizontal_nm": 7.0}}, preset="interaction")
-    assert inter["saa"] == {"lookahead_s": 10.0, "zone_horizontal_nm": 7.0}  # merged
+    assert inter["saa"] == {**saa, "zone_horizontal_nm": 7.0}  # merged
     with pytest.raises(SweepError, match="--preset 'nope': unknown"):
         study_base_config(preset="nope")
 

@@ -58,8 +58,9 @@ def test_every_figure_embedded_and_not_blank(paper_dir: Path, report: str) -> No
     # per scenario: a plan view per case, 2 distance figures
     assert len(scripted_pngs) == 2 * len(CASES) + 2 * 2
     srcs = re.findall(r'<img alt="[^"]*" src="data:image/png;base64,([^"]+)"', report)
-    # Fig. 1 + Fig. 5 + Figs. 6-17 + Figs. 18-21
-    assert len(srcs) == 1 + 1 + len(scripted_pngs) + len(FIGURES)
+    # Fig. 1 + Fig. 5 + Figs. 6-17 + Figs. 18-21 (paper and interaction preset) + the
+    # sensitivity grid
+    assert len(srcs) == 1 + 1 + len(scripted_pngs) + 2 * len(FIGURES) + 1
     for b64 in srcs:
         img = mpimg.imread(io.BytesIO(base64.b64decode(b64)), format="png")
         assert img.shape[0] >= 300 and img.shape[1] >= 400
@@ -100,6 +101,22 @@ def test_numbers_come_from_the_studies(paper_dir: Path, report: str) -> None:
     assert f"<td>{case['min_horizontal_nm']:.3f}</td>" in report
     resp = _load(paper_dir / "responsibility" / "summary.json")
     assert resp and "Responsibility study: the paper" in report
+    inter = _load(paper_dir / "interaction" / "summary.json")
+    assert inter["base_config"]["saa"]["lookahead_s"] == 10.0  # the preset
+    assert "UAS sense and avoid: look-ahead 10 s" in report
+    assert "UAS sense and avoid: look-ahead 120 s" in report  # the paper's configuration
+    sens = _load(paper_dir / "sensitivity" / "summary.json")
+    labels = [c["labels"] for c in sens["sensitivity"]]
+    assert labels == [
+        {"saa.lookahead_s": 10.0, "traffic.uas.count": 3},
+        {"saa.lookahead_s": 120.0, "traffic.uas.count": 3},
+        {"saa.lookahead_s": 10.0, "traffic.uas.count": 6},
+    ]
+    for c in sens["sensitivity"]:
+        verdicts = [x["paired_verdict"] for x in c["claims"]]
+        label = ", ".join(f"{k}={v}" for k, v in c["labels"].items())
+        row = re.search(rf"<td>{re.escape(label)}</td><td>{c['n_runs']}</td>", report)
+        assert row is not None and all(v in report for v in verdicts)
     air = _load(paper_dir / "airspace" / "summary.json")
     assert air["n_manned"] == 40 and air["n_uas"] == 3
     assert f"{air['n_manned']} + {air['n_uas']} (paper: 188 + 3)" in report
@@ -113,6 +130,10 @@ def test_manifest_has_every_stage(paper_dir: Path) -> None:
     assert m["plan"]["quick"] is True and m["plan"]["encounters_n"] == 60
     assert m["stages"]["responsibility"]["runs"] == 2 * 3 * 3
     assert m["stages"]["responsibility"]["failed"] == 0
+    assert m["stages"]["interaction"]["runs"] == 2 * 3 * 3
+    # the quick sweep: the preset, then the look-ahead and the UAS count changed alone
+    assert m["stages"]["sensitivity"]["configurations"] == 3
+    assert m["stages"]["sensitivity"]["runs"] == 3 * 2 * 3 * 1
     assert m["environment"]["code_version"]["hasim"]
     assert m["report_missing_figures"] == []
 
@@ -143,6 +164,27 @@ def test_bad_out_dir_exit_2_nothing_written(tmp_path: Path, capsys: Any) -> None
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("error: --out") for e in err)
     assert "not a hasim paper directory" in err[1]
+
+
+def test_results_doc_from_the_paper_dir(paper_dir: Path, tmp_path: Path) -> None:
+    from hasim.studies.paper.docs import PAPER_SECTIONS
+
+    docs = tmp_path / "docs"
+    assert _run(["results-doc", "--paper", str(paper_dir), "--docs-dir", str(docs)]) == 0
+    text = (docs / "results.md").read_text(encoding="utf-8")
+    begins = re.findall(r"<!-- BEGIN (\S+) -->", text)
+    assert begins == list(PAPER_SECTIONS)
+    # the sections are the stages' own tables
+    table = (paper_dir / "sensitivity" / "sensitivity_table.md").read_text(encoding="utf-8")
+    assert table.strip() in text
+    inter = (paper_dir / "interaction" / "responsibility_table.md").read_text(encoding="utf-8")
+    assert inter.partition("\n")[2].strip() in text  # retitled, body unchanged
+    for link in re.findall(r"\]\((figures/[^)]+)\)", text):
+        assert (docs / link).is_file(), link
+    assert (docs / "figures" / "sensitivity.png").read_bytes() == (
+        paper_dir / "sensitivity" / "sensitivity.png"
+    ).read_bytes()
+    assert _run(["results-doc", "--paper", str(tmp_path / "none"), "--docs-dir", str(docs)]) == 2
 
 
 @pytest.mark.slow

@@ -5,14 +5,15 @@
     hasim encounters [--n 5000] [--horizons 5,7.5,10]
         [--pairings L1vL0,L2vL1,L1vL1,L2vL2,D1vL1,D2vL2,L0vL0] [--seed S] [--out DIR]
         [--t-cpa-s 90-150] [--min-range-nm 12] [--workers N] [--write-docs] [--docs-dir docs]
-    hasim results-doc [--encounters DIR] [--scripted DIR] [--docs-dir docs]
+    hasim results-doc [--paper DIR] [--encounters DIR] [--scripted DIR] [--docs-dir docs]
 
 ``encounters`` writes ``DIR/summary.json`` (deterministic: same seed, same bytes),
 ``DIR/encounters.parquet``, ``DIR/fig5.png`` and ``DIR/timings.json`` (wall time per
 stage); :mod:`hasim.studies.encounters.study`. ``--write-docs`` also copies the
 figure to ``DOCS/figures/`` and rewrites the ``encounters`` section of
 ``DOCS/results.md`` (:mod:`hasim.studies.results_doc`). ``results-doc`` rewrites the
-sections from existing study directories without running anything. Bad input: one line
+sections from existing study directories without running anything (``--paper``: every
+section from a ``hasim paper`` directory, :mod:`hasim.studies.paper.docs`). Bad input: one line
 on stderr, exit code 2.
 """
 
@@ -160,15 +161,28 @@ def encounters_command(
 
 
 def results_doc_command(
+    paper: Annotated[
+        Path | None,
+        typer.Option(help="Directory of `hasim paper`: every section of its stages."),
+    ] = None,
     encounters: Annotated[
         Path | None, typer.Option(help="Directory of `hasim encounters`.")
     ] = None,
     scripted: Annotated[Path | None, typer.Option(help="Directory of `hasim scripted`.")] = None,
     docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
-    """Rewrite the encounters / scripted sections of DOCS/results.md from study outputs."""
-    if encounters is None and scripted is None:
-        raise UserError("results-doc: give --encounters DIR and/or --scripted DIR")
+    """Rewrite sections of DOCS/results.md from study outputs (nothing is run)."""
+    if paper is None and encounters is None and scripted is None:
+        raise UserError("results-doc: give --paper DIR, --encounters DIR and/or --scripted DIR")
+    if paper is not None:
+        from hasim.studies.paper.docs import write_paper_docs
+
+        done = write_paper_docs(paper, docs_dir)
+        Console().print(
+            f"{', '.join(done)} sections -> {Path(docs_dir) / 'results.md'}",
+            highlight=False,
+            soft_wrap=True,
+        )
     if encounters is not None:
         path = write_encounters_docs(read_summary(encounters), docs_dir)
         Console().print(f"encounters section -> {path}")

@@ -1,9 +1,13 @@
-"""``hasim paper [--out DIR] [--quick] [--n-jobs N]``: reproduce the paper into a report.
+"""``hasim paper [--out DIR] [--quick] [--n-jobs N] [--write-docs [--docs-dir docs]]``.
+
+Reproduces the paper into a report.
 
 Runs every study of the paper from the shipped policies (encounters, scripted,
 airspace, responsibility, replays; :mod:`hasim.studies.paper.run`) with a progress bar
-per stage, then writes ``DIR/report.html`` (:mod:`hasim.studies.paper.report`). Bad input: one
-line on stderr, exit code 2, nothing written.
+per stage, then writes ``DIR/report.html`` (:mod:`hasim.studies.paper.report`);
+``--write-docs`` also writes every study's section of ``DOCS/results.md``
+(:mod:`hasim.studies.paper.docs`). Bad input: one line on stderr, exit code 2, nothing
+written.
 """
 
 from __future__ import annotations
@@ -17,6 +21,8 @@ from typing import Annotated
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from hasim.cli.options import DOCS_DIR, DocsDirOption, WriteDocsOption
 
 __all__ = ["paper_command", "register"]
 
@@ -66,6 +72,8 @@ def paper_command(
         int | None,
         typer.Option("--n-jobs", "-j", min=1, help="Local workers (default: all cores)."),
     ] = None,
+    write_docs: WriteDocsOption = False,
+    docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
     """Run every study of the paper and write DIR/report.html (figures beside the paper's)."""
     from hasim.cli.common import EXIT_ABORTED, fail
@@ -86,6 +94,15 @@ def paper_command(
     missing = json.loads((report.parent / MANIFEST_FILE).read_text("utf-8"))
     for rel in missing.get("report_missing_figures", []):
         err.print(f"warning: the report has no figure {rel} (a stage wrote none)", highlight=False)
+    if write_docs:
+        from hasim.studies.paper.docs import write_paper_docs
+
+        done = write_paper_docs(out, docs_dir)
+        console.print(
+            f"{', '.join(done)} sections -> {docs_dir / 'results.md'}",
+            highlight=False,
+            soft_wrap=True,
+        )
 
 
 def register(app: typer.Typer) -> None:

@@ -4,6 +4,7 @@
 
     hasim study responsibility [--seeds 0-29] [--resolvers fasano,mujumdar,mvp] \\
         [--modes manned,shared,uas] [--duration-s X] [--out DIR] [--config RUN.toml] \\
+        [--preset paper|interaction] [--set PATH=V1,V2 ... [--one-at-a-time]] \\
         [--pilots trained|level0] [--backend loky|dask|ray] [--scheduler ADDR] \\
         [--n-jobs N] [--quick] [--trajectories] [--force] [--write-docs [--docs-dir docs]]
 
@@ -22,7 +23,6 @@ Other studies (encounters, scripted) add their commands to :data:`study_app`.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -55,13 +55,9 @@ def _split(flag: str, text: str) -> list[str]:
 def _base(config: Path | None) -> dict[str, Any] | None:
     if config is None:
         return None
-    try:
-        data: dict[str, Any] = tomllib.loads(config.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SweepError(f"--config {config}: file not found") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise SweepError(f"--config {config}: {exc}") from None
-    return data
+    from hasim.scenarios.loader import read_toml
+
+    return read_toml(config, "a run config")
 
 
 @study_app.command("responsibility")
@@ -94,6 +90,14 @@ def responsibility_command(
             show_default=False,
         ),
     ] = None,
+    one_at_a_time: Annotated[
+        bool,
+        typer.Option(
+            "--one-at-a-time",
+            help="Vary each --set path alone around the base config (the base first) "
+            "instead of the cartesian product.",
+        ),
+    ] = False,
     preset: Annotated[
         str | None,
         typer.Option(
@@ -140,6 +144,7 @@ def responsibility_command(
                 base=_base(config),
                 preset=preset,
                 sets=swept or None,
+                one_at_a_time=one_at_a_time,
                 quick=quick,
                 duration_s=duration_s,
                 pilots=pilots,

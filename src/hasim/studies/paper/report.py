@@ -4,11 +4,12 @@ One self-contained page (inline CSS, every figure a ``data:`` URI, no script, no
 network). Sections in the paper's order, each with a stable ``id``
 (:data:`SECTIONS`): the shipped policies (paper III; their validation LoS rates), the
 crowded airspace (Fig. 1), single encounters (Fig. 5), the scripted encounters
-(Figs. 6-17), the responsibility study (Figs. 18-21), then the run configuration and
-the timings. The study sections render the same Markdown as ``docs/results.md``
-(:mod:`hasim.studies.encounters.docs`, :mod:`hasim.studies.scripted.docs`,
-:mod:`hasim.studies.responsibility.report`),
-so the report and the docs can never disagree on a number or a verdict. The airspace
+(Figs. 6-17), the responsibility study (Figs. 18-21), the same study on the
+interaction preset and its sensitivity to the SAA and traffic parameters (beyond the
+paper; issue 14), then the run configuration and the timings. The study sections
+render the same Markdown as ``docs/results.md`` (:mod:`hasim.studies.encounters.docs`,
+:mod:`hasim.studies.scripted.docs`, :mod:`hasim.studies.responsibility.report`), so
+the report and the docs can never disagree on a number or a verdict. The airspace
 and scripted runs link to their replay pages (``replays/*.html``, beside the report).
 """
 
@@ -24,7 +25,8 @@ from hasim.io.atomic import atomic_write_text
 from hasim.pilots.policy_store import available_policies, policies_dir, policy_filename
 from hasim.studies.encounters.docs import encounters_markdown
 from hasim.studies.responsibility.claims import FIGURES
-from hasim.studies.responsibility.report import TABLE_FILE
+from hasim.studies.responsibility.report import INTERACTION_TITLE, TABLE_FILE, retitle
+from hasim.studies.responsibility.sensitivity import SENSITIVITY_FIGURE, SENSITIVITY_TABLE
 from hasim.studies.results_doc import pct
 from hasim.studies.scripted.docs import scripted_markdown
 from hasim.viz.htmlpage import Embedder, Section, kv_table, pre, render_page
@@ -41,6 +43,8 @@ SECTIONS: dict[str, str] = {
     "fig5": "Single encounters (paper Fig. 5)",
     "fig6-17": "Scripted encounters (paper Figs. 6-17)",
     "fig18-21": "Responsibility (paper Figs. 18-21)",
+    "interaction": "Responsibility where pilots and UAS interact (interaction preset)",
+    "sensitivity": "Sensitivity to the SAA and traffic parameters",
     "config": "Run configuration",
     "timings": "Timings",
 }
@@ -160,12 +164,30 @@ def _scripted(root: Path, embed: Embedder, replays: Mapping[str, str]) -> str:
     )
 
 
-def _responsibility(root: Path, embed: Embedder) -> str:
-    d = root / "responsibility"
+def _responsibility(
+    root: Path, embed: Embedder, stage: str = "responsibility", title: str | None = None
+) -> str:
+    d = root / stage
     if not (d / TABLE_FILE).is_file():
-        return f'<p class="missing">the responsibility stage has no {TABLE_FILE}</p>'
+        return f'<p class="missing">the {stage} stage has no {TABLE_FILE}</p>'
     md = (d / TABLE_FILE).read_text(encoding="utf-8")
-    md += "\n" + "\n".join(f"![{t}](responsibility/{n})" for t, _, n in FIGURES.values()) + "\n"
+    if title is not None:
+        md = retitle(md, title)
+    md += "\n" + "\n".join(f"![{t}]({stage}/{n})" for t, _, n in FIGURES.values()) + "\n"
+    return markdown_to_html(md, embed)
+
+
+def _sensitivity(root: Path, embed: Embedder) -> str:
+    d = root / "sensitivity"
+    if not (d / SENSITIVITY_TABLE).is_file():
+        return f'<p class="missing">the sensitivity stage has no {SENSITIVITY_TABLE}</p>'
+    rest = (d / SENSITIVITY_TABLE).read_text(encoding="utf-8").partition("\n")[2]
+    md = (
+        f"## {SECTIONS['sensitivity']}\n\nThe interaction preset with one SAA or traffic "
+        "parameter changed at a time (the first configuration is the preset itself), each "
+        "judged on its own paired runs; docs/responsibility.md explains the verdicts.\n"
+        f"{rest}\n![Paired verdicts per configuration](sensitivity/{SENSITIVITY_FIGURE})\n"
+    )
     return markdown_to_html(md, embed)
 
 
@@ -177,9 +199,10 @@ def _config(root: Path, manifest: Mapping[str, Any]) -> str:
         "<p>Environment:</p>",
         pre(json.dumps(env, indent=2)),
     ]
-    scen = root / "responsibility" / "scenario.toml"
-    if scen.is_file():
-        parts += ["<p>Responsibility study base config:</p>", pre(scen.read_text("utf-8"))]
+    for stage in ("responsibility", "interaction", "sensitivity"):
+        scen = root / stage / "scenario.toml"
+        if scen.is_file():
+            parts += [f"<p>Base config of the {stage} study:</p>", pre(scen.read_text("utf-8"))]
     return "".join(parts)
 
 
@@ -207,6 +230,8 @@ def render_report(root: Path, manifest: Mapping[str, Any]) -> tuple[str, list[st
         "fig5": _fig5(root, embed),
         "fig6-17": _scripted(root, embed, replays),
         "fig18-21": _responsibility(root, embed),
+        "interaction": _responsibility(root, embed, "interaction", INTERACTION_TITLE),
+        "sensitivity": _sensitivity(root, embed),
         "config": _config(root, manifest),
         "timings": _timings(root, manifest),
     }

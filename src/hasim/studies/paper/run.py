@@ -11,9 +11,14 @@ Stages, each in its own subdirectory of the output directory (DESIGN 9, 11; issu
    shared responsibility, SAA1) with trajectories.
 4. ``responsibility/``: {manned, shared, uas} x {SAA1, SAA2, MVP} x 30 seeds through the
    study runner (paper Figs. 18-21; :mod:`hasim.studies.responsibility.study`). Resumable.
-5. ``replays/``: an interactive replay page (:mod:`hasim.viz.replay`) of the airspace
+5. ``interaction/``: the same study on the interaction preset (the UAS look 10 s ahead,
+   so that pilots and UAS act in the same encounters; issue 14), 30 held-out seeds.
+6. ``sensitivity/``: the claims per SAA and traffic configuration around the interaction
+   preset, one parameter at a time (UAS look-ahead, zone radius, UAS count; SAA1 and
+   SAA2, 10 seeds; :mod:`hasim.studies.responsibility.sensitivity`).
+7. ``replays/``: an interactive replay page (:mod:`hasim.viz.replay`) of the airspace
    run and of every scripted run.
-6. ``report.html`` (:mod:`hasim.studies.paper.report`) and ``paper.json``: the plan, the code
+8. ``report.html`` (:mod:`hasim.studies.paper.report`) and ``paper.json``: the plan, the code
    version, the wall time of each stage and where each output is.
 
 ``--quick`` (:func:`paper_plan` with ``quick=True``) runs the same stages reduced (fewer
@@ -55,9 +60,25 @@ __all__ = [
 ]
 
 MANIFEST_FILE = "paper.json"
-STAGES: tuple[str, ...] = ("encounters", "scripted", "airspace", "responsibility", "replays")
+STAGES: tuple[str, ...] = (
+    "encounters",
+    "scripted",
+    "airspace",
+    "responsibility",
+    "interaction",
+    "sensitivity",
+    "replays",
+)
 """The stages, in the order they run (the report follows the paper's order instead)."""
 _FULL_RESOLVERS = ("fasano", "mujumdar", "mvp")
+_SENSITIVITY: dict[str, tuple[float | int, ...]] = {
+    "saa.lookahead_s": (20.0, 60.0, 120.0),
+    "saa.zone_horizontal_nm": (5.5, 8.0),
+    "traffic.uas.count": (10, 30),
+}
+"""The sensitivity sweep, each path varied alone around the interaction preset (10 s,
+6.5 nm, 3 UAS): the look-ahead up to the paper's 120 s, the zone on either side of
+the paper's 6.5 nm, the issue's 3/10/30 UAS."""
 
 
 @dataclass(frozen=True)
@@ -76,6 +97,11 @@ class PaperPlan:
         airspace_seed: seed of the Fig. 1 airspace run.
         airspace: the Fig. 1 run's :class:`~hasim.studies.airspace.run.AirspaceRunConfig`
             fields.
+        interaction_seeds: seeds of the interaction-preset study: 1000-1029, held out
+            (the preset was chosen on seeds 0-9).
+        sensitivity_seeds, sensitivity_resolvers: of the sensitivity study.
+        sensitivity: swept path -> values, each varied alone around the interaction
+            preset.
         replay_max_frames: frames embedded per replay page.
         n_jobs: local workers of the responsibility study (None: all cores).
         encounter_workers: processes over the encounter study's (horizon, pairing) cases.
@@ -90,6 +116,12 @@ class PaperPlan:
     airspace_seed: int = 0
     airspace: dict[str, Any] = field(
         default_factory=lambda: {"mode": "shared", "resolver": "fasano", "record_every_s": 10.0}
+    )
+    interaction_seeds: tuple[int, ...] = tuple(range(1000, 1030))
+    sensitivity_seeds: tuple[int, ...] = tuple(range(1000, 1010))
+    sensitivity_resolvers: tuple[str, ...] = ("fasano", "mujumdar")
+    sensitivity: dict[str, tuple[float | int, ...]] = field(
+        default_factory=lambda: dict(_SENSITIVITY)
     )
     replay_max_frames: int = 1800
     n_jobs: int | None = None
@@ -106,6 +138,10 @@ def paper_plan(quick: bool = False, n_jobs: int | None = None) -> PaperPlan:
         quick=True,
         encounters_n=60,
         responsibility_seeds=QUICK_SEEDS,
+        interaction_seeds=QUICK_SEEDS,
+        sensitivity_seeds=QUICK_SEEDS,
+        sensitivity_resolvers=("fasano",),
+        sensitivity={"saa.lookahead_s": (120.0,), "traffic.uas.count": (6,)},
         airspace={
             "mode": "shared",
             "resolver": "fasano",
@@ -230,19 +266,50 @@ def _stage_airspace(plan: PaperPlan, out: Path, progress: PaperProgress) -> dict
     return {"duration_s": summary["duration_s"], "n_aircraft": summary.get("n_aircraft")}
 
 
-def _stage_responsibility(plan: PaperPlan, out: Path, progress: PaperProgress) -> dict[str, Any]:
+def _study(plan: PaperPlan, out: Path, progress: PaperProgress, **kw: Any) -> dict[str, Any]:
+    """One responsibility study of the plan (``kw``: its seeds, resolvers, preset, sets)."""
     from hasim.studies.responsibility.study import run_responsibility_study
 
     res = run_responsibility_study(
         out,
-        seeds=plan.responsibility_seeds,
-        resolvers=plan.resolvers,
         quick=plan.quick,
         n_jobs=plan.n_jobs,
         force=True,
         observer=_SweepAdapter(progress),
+        **kw,
     )
-    return {"runs": res.run.n_runs, "skipped": res.run.n_skipped, "failed": res.run.n_failed}
+    info = {"runs": res.run.n_runs, "skipped": res.run.n_skipped, "failed": res.run.n_failed}
+    if "sets" in kw:
+        info["configurations"] = len(res.report.get("sensitivity", []))
+    return info
+
+
+def _stage_responsibility(plan: PaperPlan, out: Path, progress: PaperProgress) -> dict[str, Any]:
+    return _study(plan, out, progress, seeds=plan.responsibility_seeds, resolvers=plan.resolvers)
+
+
+def _stage_interaction(plan: PaperPlan, out: Path, progress: PaperProgress) -> dict[str, Any]:
+    return _study(
+        plan,
+        out,
+        progress,
+        seeds=plan.interaction_seeds,
+        resolvers=plan.resolvers,
+        preset="interaction",
+    )
+
+
+def _stage_sensitivity(plan: PaperPlan, out: Path, progress: PaperProgress) -> dict[str, Any]:
+    return _study(
+        plan,
+        out,
+        progress,
+        seeds=plan.sensitivity_seeds,
+        resolvers=plan.sensitivity_resolvers,
+        preset="interaction",
+        sets={k: list(v) for k, v in plan.sensitivity.items()},
+        one_at_a_time=True,
+    )
 
 
 def replay_targets(root: Path) -> dict[str, Path]:
@@ -272,6 +339,8 @@ _STAGE_FUNCS: dict[str, Callable[[PaperPlan, Path, PaperProgress], dict[str, Any
     "scripted": _stage_scripted,
     "airspace": _stage_airspace,
     "responsibility": _stage_responsibility,
+    "interaction": _stage_interaction,
+    "sensitivity": _stage_sensitivity,
     "replays": _stage_replays,
 }
 
@@ -284,8 +353,13 @@ def describe_stage(name: str, info: dict[str, Any]) -> str:
         return f"{info['runs']} runs"
     if name == "airspace":
         return f"{info['n_aircraft']} aircraft, {info['duration_s']:g} s simulated"
-    if name == "responsibility":
-        return f"{info['runs']} runs ({info['skipped']} already complete, {info['failed']} failed)"
+    if name in ("responsibility", "interaction", "sensitivity"):
+        n_cfg = info.get("configurations")
+        configs = f" over {n_cfg} configurations" if n_cfg is not None else ""
+        return (
+            f"{info['runs']} runs{configs} ({info['skipped']} already complete, "
+            f"{info['failed']} failed)"
+        )
     return f"{len(info.get('pages', {}))} pages"
 
 

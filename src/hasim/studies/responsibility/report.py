@@ -20,6 +20,7 @@ from hasim import __version__
 from hasim.io import json_text
 from hasim.io.atomic import atomic_write_text
 from hasim.runner.results import aggregate, load_results
+from hasim.scenarios.schema import SaaConfig
 from hasim.stats import FigureStats
 from hasim.studies.responsibility.claims import (
     EMPTY,
@@ -32,6 +33,7 @@ from hasim.studies.responsibility.claims import (
     resolver_label,
 )
 from hasim.studies.responsibility.sensitivity import (
+    SENSITIVITY_FIGURE,
     SENSITIVITY_TABLE,
     config_docs,
     config_names,
@@ -46,6 +48,7 @@ from hasim.viz.encounter_plots import save_png
 from hasim.viz.study_plots import DPI, bar_figure
 
 __all__ = [
+    "INTERACTION_TITLE",
     "MODE_COLOURS",
     "MODE_LABELS",
     "SUMMARY_FILE",
@@ -54,7 +57,9 @@ __all__ = [
     "claims_markdown",
     "fmt_stats",
     "plot_responsibility",
+    "retitle",
     "write_responsibility_docs",
+    "write_sensitivity_docs",
 ]
 
 SUMMARY_FILE = "summary.json"
@@ -299,12 +304,43 @@ def _notes(base: Mapping[str, Any], n_seeds: int) -> list[str]:
             f"Pilots: trained {kind}, level mix {shares} % of levels 0/1/2, "
             f"horizon {levels.get('horizon_nm')} nm."
         )
-    return [first, second]
+    saa = {**SaaConfig().model_dump(), **base.get("saa", {})}
+    third = (
+        f"UAS sense and avoid: look-ahead {saa['lookahead_s']:g} s, protected zone "
+        f"{saa['zone_horizontal_nm']:g} nm / {saa['zone_vertical_ft']:g} ft."
+    )
+    return [first, second, third]
 
 
-def write_responsibility_docs(study_dir: str | Path, docs_dir: str | Path) -> Path:
-    """Copy the four figures to ``DOCS/figures/responsibility_*.png`` and write the
-    ``responsibility`` section of ``DOCS/results.md`` (the claims table and the figures).
+INTERACTION_TITLE = (
+    "## Responsibility study on the interaction preset (pilots and UAS in the same "
+    "encounters): the paper's claims on our numbers"
+)
+"""The heading of the interaction preset's table in the report and ``results.md``."""
+
+
+def retitle(markdown: str, title: str) -> str:
+    """``markdown`` with its first ``## `` heading replaced by ``title``."""
+    lines = markdown.splitlines()
+    for k, line in enumerate(lines):
+        if line.startswith("## "):
+            lines[k] = title
+            break
+    return "\n".join(lines) + "\n"
+
+
+def write_responsibility_docs(
+    study_dir: str | Path,
+    docs_dir: str | Path,
+    *,
+    section: str = "responsibility",
+    title: str | None = None,
+    command: str = "`hasim study responsibility --write-docs` (docs/responsibility.md)",
+) -> Path:
+    """Copy the four figures to ``DOCS/figures/<section>_*.png`` and write the ``section``
+    section of ``DOCS/results.md`` (the claims table, retitled with ``title`` if given,
+    and the figures); a sensitivity study also gets a ``<section>_sensitivity`` part
+    (its per-configuration table and verdict grid) in the same section.
 
     Only that section is replaced (:func:`hasim.studies.results_doc.update_section`).
 
@@ -313,14 +349,43 @@ def write_responsibility_docs(study_dir: str | Path, docs_dir: str | Path) -> Pa
     """
     src, docs = Path(study_dir), Path(docs_dir)
     table = (src / TABLE_FILE).read_text(encoding="utf-8")
+    if title is not None:
+        table = retitle(table, title)
     fig_dir = docs / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     links = []
-    for title, _, name in FIGURES.values():
-        shutil.copyfile(src / name, fig_dir / f"responsibility_{name}")
-        links.append(f"![{title}](figures/responsibility_{name})")
-    cmd = "`hasim study responsibility --write-docs` (docs/responsibility.md)"
-    body = f"{table.rstrip()}\n\nWritten by {cmd}.\n\n" + "\n".join(links) + "\n"
+    for fig_title, _, name in FIGURES.values():
+        shutil.copyfile(src / name, fig_dir / f"{section}_{name}")
+        links.append(f"![{fig_title}](figures/{section}_{name})")
+    body = f"{table.rstrip()}\n\nWritten by {command}.\n\n" + "\n".join(links) + "\n"
+    if (src / SENSITIVITY_TABLE).is_file():
+        body += "\n" + _sensitivity_part(src, fig_dir, section)
     path = docs / RESULTS_FILE
-    update_section(path, "responsibility", body)
+    update_section(path, section, body)
+    return path
+
+
+def _sensitivity_part(src: Path, fig_dir: Path, prefix: str) -> str:
+    sens = (src / SENSITIVITY_TABLE).read_text(encoding="utf-8").rstrip()
+    name = SENSITIVITY_FIGURE if prefix == "sensitivity" else f"{prefix}_{SENSITIVITY_FIGURE}"
+    shutil.copyfile(src / SENSITIVITY_FIGURE, fig_dir / name)
+    return f"{sens}\n\n![Paired verdicts per configuration](figures/{name})\n"
+
+
+def write_sensitivity_docs(
+    study_dir: str | Path, docs_dir: str | Path, *, section: str, command: str
+) -> Path:
+    """The ``section`` section of ``DOCS/results.md``: a sensitivity study's
+    per-configuration table and verdict grid only (its base configuration's claims
+    table is another study's section).
+
+    Raises:
+        FileNotFoundError: the study has no sensitivity table (not a ``--set`` study).
+    """
+    src, docs = Path(study_dir), Path(docs_dir)
+    fig_dir = docs / "figures"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    body = _sensitivity_part(src, fig_dir, section) + f"\nWritten by {command}.\n"
+    path = docs / RESULTS_FILE
+    update_section(path, section, body)
     return path

@@ -38,6 +38,7 @@ __all__ = [
     "QUICK_SEEDS",
     "QUICK_TRAFFIC",
     "ResponsibilityStudy",
+    "oat_combos",
     "plan_responsibility",
     "preset_config",
     "run_responsibility_study",
@@ -169,18 +170,23 @@ def plan_responsibility(
     resolvers: Sequence[str] = DEFAULT_RESOLVERS,
     *,
     sets: Mapping[str, Sequence[Any]] | None = None,
+    one_at_a_time: bool = False,
     trajectories: bool = False,
     details: bool = True,
 ) -> StudyPlan:
-    """The runs of a study: [sets x] resolvers x modes x seeds (seeds innermost), kind
-    ``"airspace"``.
+    """The runs of a study: [configurations x] resolvers x modes x seeds (seeds
+    innermost), kind ``"airspace"``.
 
     Args:
         base: the resolved base run config.
         seeds, modes, resolvers: what is swept for every configuration.
         sets: run-config field path (``saa.lookahead_s``, ``traffic.uas.count``) ->
-            values: the sensitivity configurations, their cartesian product (outermost);
-            their values label the rows (columns named by the path).
+            values: the sensitivity configurations (outermost); their values label the
+            rows (columns named by the path).
+        one_at_a_time: the configurations are the base config, then each path's values
+            with every other path at its base value (:func:`oat_combos`), instead of the
+            cartesian product of the values. The base configuration comes first, so the
+            study's figures and main table are those of the base config.
 
     Raises:
         SweepError: no or unknown or repeated modes, resolvers or seeds; a swept path
@@ -203,7 +209,11 @@ def plan_responsibility(
         if not list((sets or {})[raw]):
             raise SweepError(f"--set {name}: no values")
         names.append(name)
-    combos = list(itertools.product(*[list(v) for v in (sets or {}).values()]))
+    value_lists = [list(v) for v in (sets or {}).values()]
+    if one_at_a_time:
+        combos = oat_combos(base, names, value_lists)
+    else:
+        combos = list(itertools.product(*value_lists))
     kind = get_run_kind(_KIND)
     runs = []
     for combo in combos:
@@ -239,6 +249,39 @@ def plan_responsibility(
         details=details,
         kind=_KIND,
     )
+
+
+def oat_combos(
+    base: Mapping[str, Any], names: Sequence[str], values: Sequence[Sequence[Any]]
+) -> list[tuple[Any, ...]]:
+    """One-at-a-time configurations: the base values of ``names`` (read from ``base``),
+    then, path by path, each of its ``values`` that differs from the base with every
+    other path at its base value. A value equal to the base one is not repeated.
+
+    Raises:
+        SweepError: a path that ``base`` does not hold (no base value to vary around).
+    """
+    centre: list[Any] = []
+    for name in names:
+        node: Any = base
+        for part in (str(x) for x in split_path(name)):
+            if not isinstance(node, Mapping) or part not in node:
+                raise SweepError(
+                    f"--set {name}: the base config has no value there to vary around "
+                    "(one at a time needs one: set it in --config)"
+                )
+            node = node[part]
+        centre.append(node)
+    combos = [tuple(centre)]
+    for i, vals in enumerate(values):
+        for v in vals:
+            if v == centre[i]:
+                continue
+            combo = list(centre)
+            combo[i] = v
+            if tuple(combo) not in combos:
+                combos.append(tuple(combo))
+    return combos
 
 
 @dataclass(frozen=True)
@@ -280,6 +323,7 @@ def run_responsibility_study(
     batch: int | None = None,
     preset: str | None = None,
     sets: Mapping[str, Sequence[Any]] | None = None,
+    one_at_a_time: bool = False,
 ) -> ResponsibilityStudy:
     """{manned, shared, uas} x resolvers x seeds through the study runner, then the report.
 
@@ -303,6 +347,8 @@ def run_responsibility_study(
         sets: sensitivity configurations (run-config path -> values; see
             :func:`plan_responsibility`); the claims are judged per configuration
             (``sensitivity_table.md``, :mod:`hasim.studies.responsibility.sensitivity`).
+        one_at_a_time: vary each ``sets`` path alone around the base config instead of
+            the cartesian product (:func:`oat_combos`).
 
     Raises:
         hasim.io.UserError: a bad config or spec, trained pilots requested but not
@@ -312,7 +358,15 @@ def run_responsibility_study(
     cfg = study_base_config(base, quick=quick, duration_s=duration_s, pilots=pilots, preset=preset)
     if seeds is None:
         seeds = QUICK_SEEDS if quick else DEFAULT_SEEDS
-    plan = plan_responsibility(cfg, seeds, modes, resolvers, sets=sets, trajectories=trajectories)
+    plan = plan_responsibility(
+        cfg,
+        seeds,
+        modes,
+        resolvers,
+        sets=sets,
+        one_at_a_time=one_at_a_time,
+        trajectories=trajectories,
+    )
     if cfg["pilots"] == "trained":
         from hasim.studies.airspace.run import trained_pilots_available
 
