@@ -268,7 +268,7 @@ MALFORMED = {
     ),
     "infinite altitude": (
         [HEADER, GOOD[0].replace("10363.2", "inf")],
-        "column baroaltitude: inf is outside",
+        "column baroaltitude: 'inf' is not a number",
     ),
     "lat 500": (
         [HEADER, GOOD[0], GOOD[1].replace("46.7", "500")],

@@ -260,7 +260,7 @@ BAD_INPUTS = {
     "no such world": (
         lambda src, dst: _drop_columns(src, dst, []),
         {"world": 3},
-        "no rows for world 3",
+        "--world 3: ",
     ),
     "never active": (_inactive, {}, "no aircraft is ever active"),
     "bad config": (

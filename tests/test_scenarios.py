@@ -226,7 +226,7 @@ def test_overrides() -> None:
         ({"nope.x": 1}, "nope.x: unknown field"),
         ({"aircraft[9].speed_kt": 300}, r"aircraft\[9\]\.speed_kt: no list entry"),
         ({"saa.resolver": "nope"}, "saa.resolver: unknown resolver 'nope'"),
-        ({"aircraft[1].speed_kt": 9000}, r"aircraft\[1\]\.speed_kt: 9000.0 kt is outside"),
+        ({"aircraft[1].speed_kt": 900}, r"aircraft\[1\]\.speed_kt: 900.0 kt is outside"),
     ]:
         with pytest.raises(ScenarioError, match=where):
             apply_overrides(cfg, bad)
@@ -382,7 +382,7 @@ def test_bad_values_are_named() -> None:
         ("box.floor_ft", 45000.0, r"box\.floor_ft: 45000.0 ft is not below"),
         ("box.width_km", 10.0, r"aircraft\[1\]\.x_nm: start \(10.0, 0.0\) nm is outside the box"),
         ("dynamics.uas_min_speed_kt", 400.0, r"dynamics\.uas_min_speed_kt: 400.0 kt is above"),
-        ("aircraft.1.id", " ", r"aircraft\[1\]\.id: id must not be blank"),
+        ("aircraft.1.id", " ", r"aircraft\[1\]\.id: id ' ' is not 1-32 characters"),
         ("aircraft.1.kind", "glider", r"aircraft\[1\]\.kind: Input should be 'manned' or 'uas'"),
     ]
     for path, value, pattern in cases:

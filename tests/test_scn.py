@@ -244,7 +244,7 @@ MALFORMED = {
     "empty field": ("CRE A,B738,52.0,,90,FL300,250", "line 2: CRE lon: missing"),
     "huge altitude": ("CRE A,B738,52.0,4.0,90,1e308,250", "line 2: CRE alt: 1e308 is outside"),
     "huge speed": ("CRE A,B738,52.0,4.0,90,FL300,1e308", "line 2: CRE spd: 1e308 is outside"),
-    "nan latitude": ("CRE A,B738,nan,4.0,90,FL300,250", "line 2: CRE lat: nan is outside"),
+    "nan latitude": ("CRE A,B738,nan,4.0,90,FL300,250", "line 2: CRE lat: 'nan' is not a number"),
     "lat 500": ("CRE A,B738,500,4.0,90,FL300,250", "line 2: CRE lat: 500 is outside"),
     "bad flight level": (
         "CRE A,B738,52.0,4.0,90,FLxyz,250",

@@ -137,7 +137,7 @@ def test_plan_is_the_cartesian_product(cfg: ScenarioConfig) -> None:
         ({"saa.nope": [1]}, "unknown field 'nope'"),
         ({"nope.x": [1]}, "unknown field 'nope'"),
         ({"separation.horizontal_nm": ["wide"]}, "separation.horizontal_nm"),
-        ({"separation.horizontal_nm": [-1]}, "greater than 0"),
+        ({"separation.horizontal_nm": [-1]}, "greater than or equal to 0.01"),
         ({"saa.resolver": [3]}, "saa.resolver"),
         ({"saa.resolver": ["nobody"]}, "unknown resolver"),
         ({"aircraft[7].speed_kt": [300]}, "no list entry"),

@@ -11,6 +11,7 @@ stderr, with nothing written.
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Callable, Iterator
 
 import typer
@@ -35,6 +36,7 @@ __all__ = [
     "EXIT_ABORTED",
     "EXIT_USER_ERROR",
     "SweepBar",
+    "check_range",
     "fail",
     "print_error",
     "print_study_summary",
@@ -52,6 +54,23 @@ def print_error(message: str) -> None:
     console = Console(stderr=True, soft_wrap=True, highlight=False)
     one_line = " ".join(message.split())
     console.print(Text("error: ", style="bold red") + Text(one_line))
+
+
+def check_range(
+    flag: str, value: float | None, lo: float, hi: float, unit: str = "", *, lo_open: bool = False
+) -> None:
+    """Refuse a flag's number outside ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``), NaN and
+    infinity included, with one line naming the flag and the range (``None``: not given).
+
+    Raises:
+        UserError: the value is outside the range.
+    """
+    if value is None:
+        return
+    ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and value <= hi
+    if not ok:
+        left = "(" if lo_open else "["
+        raise UserError(f"{flag} {value:g}: must be a number in {left}{lo:.10g}, {hi:.10g}]{unit}")
 
 
 def fail(exc: UserError | str, code: int = EXIT_USER_ERROR) -> typer.Exit:

@@ -31,6 +31,7 @@ from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedCo
 from hasim.cli.options import DOCS_DIR, DocsDirOption, WriteDocsOption
 from hasim.io import UserError
 from hasim.scenarios.encounters import EncounterParams
+from hasim.scenarios.limits import MAX_SEED
 from hasim.studies.encounters.docs import write_encounters_docs
 from hasim.studies.encounters.study import (
     DEFAULT_PAIRINGS,
@@ -55,9 +56,15 @@ def _items(flag: str, text: str) -> list[str]:
 
 def _generator(t_cpa_s: str, min_range_nm: float) -> EncounterParams:
     """The encounter distributions with the two flags applied (DESIGN 8.1 defaults)."""
+    from hasim.scenarios.limits import ascii_float
+
     parts = t_cpa_s.split("-")
     try:
-        lo, hi = (float(parts[0]), float(parts[1])) if len(parts) == 2 else (math.nan, math.nan)
+        lo, hi = (
+            (ascii_float(parts[0]), ascii_float(parts[1]))
+            if len(parts) == 2
+            else (math.nan, math.nan)
+        )
     except ValueError:
         lo = hi = math.nan
     if not (math.isfinite(lo) and math.isfinite(hi)):
@@ -77,10 +84,18 @@ def _generator(t_cpa_s: str, min_range_nm: float) -> EncounterParams:
 def _config(
     n: int, horizons: str, pairings: str, seed: int, workers: int, params: EncounterParams
 ) -> EncounterStudyConfig:
+    from hasim.scenarios.fields import check_pilot_horizon_nm
+    from hasim.scenarios.limits import ascii_float
+
     try:
-        hs = tuple(float(h) for h in _items("--horizons", horizons))
+        hs = tuple(ascii_float(h) for h in _items("--horizons", horizons))
     except ValueError:
         raise UserError(f"--horizons {horizons!r}: expected numbers of nm, e.g. 5,7.5,10") from None
+    for h in hs:
+        try:
+            check_pilot_horizon_nm(h)
+        except ValueError as exc:
+            raise UserError(f"--horizons {horizons!r}: {exc}") from None
     try:
         ps = tuple(parse_pairing(p).name for p in _items("--pairings", pairings))
         return EncounterStudyConfig(
@@ -92,18 +107,19 @@ def _config(
 
 def encounters_command(
     n: Annotated[
-        int, typer.Option("--n", min=1, help="Encounters per horizon and pairing.")
+        int,
+        typer.Option("--n", min=1, max=10_000_000, help="Encounters per horizon and pairing."),
     ] = 5000,
     horizons: Annotated[str, typer.Option(help="Distance horizons, nm.")] = "5,7.5,10",
     pairings: Annotated[
         str, typer.Option(help="Pairings: [LD]kv[LD]m (L level-k, D dynamic level-k).")
     ] = ",".join(DEFAULT_PAIRINGS),
-    seed: Annotated[int, typer.Option(min=0, help="Seed of the encounters.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, max=MAX_SEED, help="Seed of the encounters.")] = 0,
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path(
         "encounters_study"
     ),
     workers: Annotated[
-        int, typer.Option(min=1, help="Processes over the (horizon, pairing) batches.")
+        int, typer.Option(min=1, max=4096, help="Processes over the (horizon, pairing) batches.")
     ] = 1,
     t_cpa_s: Annotated[
         str, typer.Option("--t-cpa-s", help="Time to the CPA at the start, MIN-MAX s.")

@@ -17,18 +17,21 @@ written (:func:`hasim.cli.main.main`).
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from hasim.cli.common import check_range
 from hasim.io import UserError, json_text
 from hasim.io.atomic import atomic_write_text
+from hasim.scenarios.limits import MAX_AIRCRAFT, MAX_BOX_KM, MAX_DURATION_S, MAX_SEED
 from hasim.scenarios.schema import ScenarioConfig
 from hasim.scenarios.tomlw import dumps
 
 __all__ = ["export_scn_command", "import_app", "register"]
+
+_MAX_UNIX_S = 4102444800.0  # 2100-01-01
 
 import_app = typer.Typer(
     name="import",
@@ -65,8 +68,8 @@ def _centre(lat: float | None, lon: float | None) -> tuple[float, float] | None:
         raise UserError("--centre-lat and --centre-lon go together")
     if lat is None or lon is None:
         return None
-    if not (-90.0 < lat < 90.0 and -180.0 <= lon <= 180.0):
-        raise UserError(f"--centre-lat {lat} / --centre-lon {lon}: not a valid position")
+    check_range("--centre-lat", lat, -89.999, 89.999, " deg")
+    check_range("--centre-lon", lon, -180.0, 180.0, " deg")
     return lat, lon
 
 
@@ -114,10 +117,11 @@ def opensky_command(
     from hasim.scenarios.opensky import import_opensky
 
     _check_out(out, force)
-    if not (box_width_km > 0 and box_length_km > 0 and max_age_s >= 0 and duration_s > 0):
-        raise UserError(
-            "--box-width-km, --box-length-km, --duration-s must be > 0, --max-age-s >= 0"
-        )
+    check_range("--time", time_s, 0.0, _MAX_UNIX_S, " unix s")
+    check_range("--box-width-km", box_width_km, 1.0, MAX_BOX_KM, " km")
+    check_range("--box-length-km", box_length_km, 1.0, MAX_BOX_KM, " km")
+    check_range("--max-age-s", max_age_s, 0.0, 86400.0, " s")
+    check_range("--duration-s", duration_s, 0.0, MAX_DURATION_S, " s", lo_open=True)
     cfg, rep = import_opensky(
         file,
         time_s=time_s,
@@ -160,8 +164,10 @@ def scn_command(
     if (box_width_km is None) != (box_length_km is None):
         raise UserError("--box-width-km and --box-length-km go together")
     box = None if box_width_km is None or box_length_km is None else (box_width_km, box_length_km)
-    if box is not None and not (box[0] > 0 and box[1] > 0):
-        raise UserError("--box-width-km and --box-length-km must be > 0")
+    check_range("--box-width-km", box_width_km, 1.0, MAX_BOX_KM, " km")
+    check_range("--box-length-km", box_length_km, 1.0, MAX_BOX_KM, " km")
+    check_range("--until-s", until_s, 0.0, MAX_DURATION_S, " s")
+    check_range("--duration-s", duration_s, 0.0, MAX_DURATION_S, " s", lo_open=True)
     cfg, rep = import_scn(
         file,
         centre_deg=_centre(centre_lat, centre_lon),
@@ -194,15 +200,13 @@ def synthetic_command(
     from hasim.scenarios.traffic import generate_airspace
 
     _check_out(out, force)
-    if seed < 0 or (n_manned is not None and n_manned < 0):
-        raise UserError("--seed and --n-manned must be >= 0")
+    check_range("--seed", seed, 0, MAX_SEED)
+    check_range("--n-manned", n_manned, 0, MAX_AIRCRAFT)
     p = AirspaceParams()
     if params is not None:
-        try:
-            data = tomllib.loads(params.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            raise UserError(f"{params}: cannot read as TOML ({exc})") from None
-        p = parse_airspace_params(data, str(params))
+        from hasim.scenarios.loader import read_toml
+
+        p = parse_airspace_params(read_toml(params, "a TOML file"), str(params))
     if n_manned is not None:
         p = p.scaled(n_manned) if scale_box else p.model_copy(update={"n_manned": n_manned})
     try:

@@ -1,6 +1,7 @@
 """The ``hasim`` command: a typer app and its entry point (DESIGN 11).
 
-User mistakes (:class:`hasim.io.UserError`, e.g. a bad scenario file) print one line
+User mistakes (:class:`hasim.io.UserError`, e.g. a bad scenario file, and click's
+usage errors: an unknown option, a flag value out of its range) print one line
 ``error: <message>`` on stderr and exit with code 2, without a traceback. Any other
 exception is a bug and keeps its traceback.
 """
@@ -79,10 +80,26 @@ def main(argv: Sequence[str] | None = None) -> None:
         SystemExit: always; code 2 for a :class:`~hasim.io.UserError`.
     """
     try:
-        app(args=None if argv is None else list(argv), prog_name="hasim")
+        rv = app(
+            args=None if argv is None else list(argv), prog_name="hasim", standalone_mode=False
+        )
     except UserError as exc:
         print_error(str(exc))
         raise SystemExit(EXIT_USER_ERROR) from None
+    except Exception as exc:
+        kinds = {c.__name__ for c in type(exc).__mro__}
+        if "NoArgsIsHelpError" in kinds and getattr(exc, "ctx", None) is not None:
+            typer.echo(exc.ctx.get_help())  # type: ignore[attr-defined]
+            raise SystemExit(0) from None
+        if "ClickException" not in kinds:
+            raise
+        # click's usage errors (an unknown option, a value out of its range) and its
+        # file errors: one line, as for a UserError
+        ctx = getattr(exc, "ctx", None)
+        where = f" (see {ctx.command_path} --help)" if "UsageError" in kinds and ctx else ""
+        print_error(f"{exc.format_message()}{where}")  # type: ignore[attr-defined]
+        raise SystemExit(EXIT_USER_ERROR) from None
+    raise SystemExit(rv if isinstance(rv, int) else 0)
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from hasim.cli.common import check_range
 from hasim.io import UserError
 from hasim.io.atomic import atomic_write_text
 
@@ -172,18 +173,24 @@ def train_command(
     evaluate: Annotated[
         bool, typer.Option("--evaluate", help="Print the LoS table of the policies instead.")
     ] = False,
-    seed: Annotated[int, typer.Option(help="Training seed.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, max=2**64 - 1, help="Training seed.")] = 0,
     episodes: Annotated[
-        int | None, typer.Option(help="Encounters per round (default: shipped config).")
+        int | None,
+        typer.Option(min=1, max=10_000_000, help="Encounters per round (default: shipped config)."),
     ] = None,
     rounds: Annotated[
-        int | None, typer.Option(help="Growing-batch rounds (default: shipped config).")
+        int | None,
+        typer.Option(min=1, max=100_000, help="Growing-batch rounds (default: shipped config)."),
     ] = None,
     out: Annotated[
         Path | None, typer.Option("--out", "-o", help="Policy directory (default: the package's).")
     ] = None,
-    jobs: Annotated[int, typer.Option(help="Parallel training processes for --all.")] = 3,
-    eval_n: Annotated[int, typer.Option("--eval-n", help="Encounters of --evaluate.")] = 2000,
+    jobs: Annotated[
+        int, typer.Option(min=1, max=4096, help="Parallel training processes for --all.")
+    ] = 3,
+    eval_n: Annotated[
+        int, typer.Option("--eval-n", min=1, max=10_000_000, help="Encounters of --evaluate.")
+    ] = 2000,
     json_path: Annotated[
         Path | None, typer.Option("--json", help="--evaluate: also write the table here.")
     ] = None,
@@ -216,8 +223,7 @@ def train_command(
         raise UserError("--level and --horizon-nm go together")
     if level is not None and level not in TRAINABLE_LEVELS:
         raise UserError(f"--level {level}: must be 1, 2 or 3")
-    if horizon_nm is not None and not horizon_nm > 0:
-        raise UserError(f"--horizon-nm {horizon_nm}: must be > 0")
+    check_range("--horizon-nm", horizon_nm, 0.0, 100.0, " nm", lo_open=True)
     shipped = (
         not overrides
         and (horizon_nm is None or horizon_nm in SHIPPED_HORIZONS_NM)

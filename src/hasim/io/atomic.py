@@ -16,6 +16,8 @@ import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
+from hasim.io import UserError
+
 __all__ = ["atomic_dir", "atomic_write_bytes", "atomic_write_text"]
 
 
@@ -43,7 +45,11 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     final = Path(path)
     tmp = final.with_name(f".{final.name}.{secrets.token_hex(6)}.tmp")
     # os.open with 0o666 (not mkstemp's 0o600) so the file gets the usual umask mode.
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
+    try:
+        fd = os.open(tmp, flags, 0o666)
+    except OSError as exc:
+        raise UserError(f"{final}: cannot write here ({exc.strerror or exc})") from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -109,14 +115,22 @@ def atomic_dir(final_dir: str | os.PathLike[str], *, overwrite: bool = False) ->
     Raises:
         FileExistsError: ``final_dir`` exists, is not empty, and ``overwrite`` is false.
         NotADirectoryError: ``final_dir`` exists and is not a directory.
+        hasim.io.UserError: the directory cannot be created there (a read-only or
+            virtual file system, no permission); nothing is left behind.
     """
     final = Path(final_dir).absolute()
     if final.exists() and not final.is_dir():
         raise NotADirectoryError(f"{final} exists and is not a directory")
     created = _missing_ancestors(final)
-    final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.with_name(f".{final.name}.{secrets.token_hex(6)}.tmp")
-    tmp.mkdir()  # not mkdtemp: its 0o700 mode would stick to the renamed result
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        tmp.mkdir()  # not mkdtemp: its 0o700 mode would stick to the renamed result
+    except OSError as exc:
+        _remove_created(created)
+        raise UserError(
+            f"{final_dir}: cannot create a directory here ({exc.strerror or exc})"
+        ) from None
     try:
         yield tmp
         if final.is_dir() and any(final.iterdir()):
@@ -131,7 +145,12 @@ def atomic_dir(final_dir: str | os.PathLike[str], *, overwrite: bool = False) ->
         _fsync_dir(final.parent)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
-        for parent in reversed(created):
-            with contextlib.suppress(OSError):
-                parent.rmdir()
+        _remove_created(created)
         raise
+
+
+def _remove_created(created: list[Path]) -> None:
+    """Remove the (empty) ancestors a failed :func:`atomic_dir` created, innermost first."""
+    for parent in reversed(created):
+        with contextlib.suppress(OSError):
+            parent.rmdir()

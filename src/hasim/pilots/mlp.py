@@ -31,6 +31,7 @@ import hashlib
 import io
 import itertools
 import json
+import math
 import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -238,8 +239,8 @@ def read_sidecar(path: str | Path) -> dict[str, Any]:
         raise ValueError(f"{side}: missing JSON sidecar of {path.name}")
     try:
         data = json.loads(side.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{side}: corrupt JSON sidecar ({exc})") from None
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:  # JSONDecodeError too
+        raise ValueError(f"{side}: corrupt JSON sidecar ({str(exc)[:80]})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ValueError(f"{side}: not a {FORMAT} sidecar")
     if not isinstance(data.get("meta"), dict):
@@ -299,6 +300,8 @@ def load(path: str | Path, spec_version: str | int) -> tuple[MLP, dict[str, Any]
         raise ValueError(f"{path}: 'sizes' must be a 1-d integer array, got {sizes.dtype}")
     if [int(k) for k in sizes] != list(side.get("sizes", [])):
         raise ValueError(f"{path}: layer sizes {sizes.tolist()} differ from the sidecar's")
+    if params.dtype.kind != "f" or not np.all(np.isfinite(params)):
+        raise ValueError(f"{path}: 'params' must be finite floats (NaN or infinity found)")
     try:
         mlp = MLP(sizes.tolist(), params=params)
     except ValueError as exc:
@@ -392,8 +395,13 @@ def load_q(path: str | Path, spec_version: str | int) -> tuple[QFunction, dict[s
             np.asarray(d["x_scale"], np.float64),
             float(d["q_scale"]),
         )
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{path}: sidecar has no valid 'q_scaling' ({exc!r})") from None
     if sc.x_offset.shape != (mlp.n_inputs,) or sc.x_scale.shape != (mlp.n_inputs,):
         raise ValueError(f"{path}: q_scaling width does not match the network input")
+    finite = np.all(np.isfinite(sc.x_offset)) and np.all(np.isfinite(sc.x_scale))
+    if not finite or np.any(sc.x_scale == 0.0):
+        raise ValueError(f"{path}: q_scaling x_offset/x_scale must be finite, x_scale non-zero")
+    if not (math.isfinite(sc.q_scale) and sc.q_scale > 0.0):
+        raise ValueError(f"{path}: q_scaling q_scale {sc.q_scale!r} must be finite and > 0")
     return QFunction(mlp, sc), meta

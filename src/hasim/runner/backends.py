@@ -79,13 +79,20 @@ def pin_threads() -> None:
     threadpoolctl.threadpool_limits(limits=1)
 
 
-def check_backend(backend: str, scheduler: str | None = None) -> None:
+MAX_JOBS: int = 4096
+"""Most local workers ``--n-jobs`` may ask for."""
+
+
+def check_backend(backend: str, scheduler: str | None = None, n_jobs: int | None = None) -> None:
     """Check a backend choice before anything is written.
 
     Raises:
-        BackendError: unknown backend, a scheduler given to loky, or the package of
-            the backend not installed.
+        BackendError: unknown backend, a scheduler given to loky, the package of the
+            backend not installed, or ``n_jobs`` not -1 (all cores) or 1 to
+            :data:`MAX_JOBS`.
     """
+    if n_jobs is not None and not (n_jobs == -1 or 1 <= n_jobs <= MAX_JOBS):
+        raise BackendError(f"--n-jobs {n_jobs}: give 1 to {MAX_JOBS} workers, or -1 for all cores")
     if backend not in BACKENDS:
         raise BackendError(f"--backend {backend!r}: unknown; choose one of {', '.join(BACKENDS)}")
     if backend == "loky" and scheduler is not None:
@@ -207,7 +214,7 @@ def backend_context(
     Raises:
         BackendError: see :func:`check_backend`; an unreachable scheduler.
     """
-    check_backend(backend, scheduler)
+    check_backend(backend, scheduler, n_jobs)
     if backend == "loky":
         from joblib import parallel_config
 

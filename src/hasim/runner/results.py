@@ -79,21 +79,31 @@ def load_results(root: str | Path) -> tuple[dict[str, Any], pa.Table | None]:
     """(``study.json``, the complete rows of the plan or ``None``).
 
     Uses ``results.parquet`` when it holds exactly the complete runs, else reads
-    ``runs/<id>.parquet`` of every planned id.
+    ``runs/<id>.parquet`` of every planned id: ``results.parquet`` is a cache of the
+    runs' rows, so an unreadable, truncated or foreign one is rebuilt from them, not
+    trusted.
 
     Raises:
-        StudyError: not a study directory.
+        StudyError: not a study directory; an unreadable or foreign run file (named).
     """
     root = Path(root)
     doc = load_plan(root)
     layout = StudyLayout(root)
     ids = [r["run_id"] for r in doc["runs"]]
     complete = {rid for rid in ids if layout.run_file(rid).exists()}
-    if layout.results_file.exists():
-        table = pq.read_table(layout.results_file)
+    table = _read_table(layout.results_file) if layout.results_file.is_file() else None
+    if table is not None and "run_id" in table.column_names:
         if set(table.column("run_id").to_pylist()) == complete:
             return doc, table.replace_schema_metadata(None)
     return doc, read_rows(root, ids)
+
+
+def _read_table(path: Path) -> pa.Table | None:
+    """The Parquet table at ``path``, or ``None`` when it cannot be read."""
+    try:
+        return pq.read_table(path)
+    except (pa.ArrowException, OSError):
+        return None
 
 
 def read_rows(root: Path, ids: Sequence[str]) -> pa.Table | None:
@@ -107,7 +117,15 @@ def read_rows(root: Path, ids: Sequence[str]) -> pa.Table | None:
     for rid in sorted(ids):
         path = layout.run_file(rid)
         if path.exists():
-            tables.append(pq.read_table(path).replace_schema_metadata(None))
+            table = _read_table(path)
+            if table is None or table.column_names[:1] != ["run_id"] or table.num_rows != 1:
+                raise StudyError(
+                    f"{path}: not a run row of this study (unreadable or foreign Parquet); "
+                    "delete it to rerun that run"
+                )
+            if table.column("run_id")[0].as_py() != rid:
+                raise StudyError(f"{path}: holds the row of another run")
+            tables.append(table.replace_schema_metadata(None))
     if not tables:
         return None
     table = pa.concat_tables(tables, promote_options="permissive")

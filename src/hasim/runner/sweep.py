@@ -40,6 +40,7 @@ from hasim.runner.study import (
     open_study,
 )
 from hasim.runner.tasks import run_batch_task
+from hasim.scenarios.limits import MAX_SEED
 from hasim.scenarios.loader import ScenarioError, apply_overrides, load_scenario
 from hasim.scenarios.schema import ScenarioConfig
 from hasim.scenarios.tomlw import resolved_config_toml
@@ -58,7 +59,7 @@ __all__ = [
     "run_sweep",
 ]
 
-_SEED_ITEM = re.compile(r"(\d+)(?:-(\d+))?")
+_SEED_ITEM = re.compile(r"([0-9]{1,20})(?:-([0-9]{1,20}))?")
 
 
 class SweepError(UserError):
@@ -101,7 +102,7 @@ def parse_value(text: str) -> Any:
     text = text.strip()
     try:
         return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):
         return text
 
 
@@ -158,8 +159,18 @@ def parse_seeds(text: str) -> list[int]:
         hi = lo if m.group(2) is None else int(m.group(2))
         if hi < lo:
             raise SweepError(f"--seeds {text!r}: empty range {lo}-{hi} (the first seed is larger)")
+        if hi > MAX_SEED:
+            raise SweepError(f"--seeds {text!r}: {hi} is above the largest seed 2**64 - 1")
+        if hi - lo + 1 + len(seeds) > MAX_SEEDS:
+            raise SweepError(
+                f"--seeds {text!r}: more than {MAX_SEEDS} seeds in one study (split it)"
+            )
         seeds.update(range(lo, hi + 1))
     return sorted(seeds)
+
+
+MAX_SEEDS: int = 1_000_000
+"""Most seeds of one sweep or study (its spec lists every run)."""
 
 
 def _override(cfg: ScenarioConfig, combo: Mapping[str, Any], what: str) -> ScenarioConfig:
@@ -349,7 +360,7 @@ def run_sweep(
     """
     t0 = time.perf_counter()
     cfg = _base_config(scenario, duration_s)
-    check_backend(backend, scheduler)
+    check_backend(backend, scheduler, n_jobs)
     plan = plan_sweep(cfg, sets, seeds, trajectories=trajectories, details=details)
     return run_plan(
         plan,
@@ -397,7 +408,7 @@ def run_plan(
         SweepAborted, UserError: as for :func:`run_sweep`.
     """
     t0 = time.perf_counter() if started is None else started
-    check_backend(backend, scheduler)
+    check_backend(backend, scheduler, n_jobs)
     trajectories, details = plan.trajectories, plan.details
     root = Path(out_dir)
     ids = [r.run_id for r in plan.runs]

@@ -26,6 +26,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from hasim.scenarios import limits as L
 from hasim.scenarios.loader import validate_model
 
 __all__ = [
@@ -64,8 +65,12 @@ class VerticalParams(_Model):
     """Initial vertical rates of a class: level with some probability, else climb/descend."""
 
     level_share: float = Field(ge=0, le=1, description="Fraction flying level (rate 0).")
-    min_rate_fpm: float = Field(ge=0, description="Smallest |rate| of the others, ft/min.")
-    max_rate_fpm: float = Field(ge=0, description="Largest |rate|, ft/min (sign 50/50).")
+    min_rate_fpm: float = Field(
+        ge=0, le=L.MAX_CLIMB_FPM, description="Smallest |rate| of the others, ft/min."
+    )
+    max_rate_fpm: float = Field(
+        ge=0, le=L.MAX_CLIMB_FPM, description="Largest |rate|, ft/min (sign 50/50)."
+    )
 
     @model_validator(mode="after")
     def _order(self) -> VerticalParams:
@@ -86,10 +91,13 @@ class CruiseParams(_Model):
         description="Relative frequency of each level (default: the OpenSky sample).",
     )
     alt_jitter_ft: float = Field(
-        150.0, ge=0, description="Uniform +- offset about the level, ft (height keeping)."
+        150.0,
+        ge=0,
+        le=10000.0,
+        description="Uniform +- offset about the level, ft (height keeping).",
     )
     mach_mean: float = Field(0.78, gt=0, lt=1, description="Mean cruise Mach number.")
-    mach_sd: float = Field(0.03, ge=0, description="Standard deviation of the cruise Mach.")
+    mach_sd: float = Field(0.03, ge=0, le=1, description="Standard deviation of the cruise Mach.")
     mach_min: float = Field(0.72, gt=0, lt=1, description="Truncation below.")
     mach_max: float = Field(0.86, gt=0, lt=1, description="Truncation above.")
     vertical: VerticalParams = Field(
@@ -114,10 +122,10 @@ class SpeedClassParams(_Model):
     """A class flying a calibrated airspeed in an altitude band (TAS from the ISA)."""
 
     share: float = Field(ge=0, le=1, description="Fraction of the manned aircraft.")
-    alt_min_ft: float = Field(ge=0, description="Lowest altitude, ft.")
-    alt_max_ft: float = Field(ge=0, description="Highest altitude, ft.")
-    cas_min_kt: float = Field(gt=0, description="Slowest CAS, kt.")
-    cas_max_kt: float = Field(gt=0, description="Fastest CAS, kt.")
+    alt_min_ft: float = Field(ge=0, le=L.MAX_ALT_FT, description="Lowest altitude, ft.")
+    alt_max_ft: float = Field(ge=0, le=L.MAX_ALT_FT, description="Highest altitude, ft.")
+    cas_min_kt: float = Field(gt=0, le=L.MAX_SPEED_KT, description="Slowest CAS, kt.")
+    cas_max_kt: float = Field(gt=0, le=L.MAX_SPEED_KT, description="Fastest CAS, kt.")
     mach_max: float = Field(gt=0, lt=1, description="Mach cap (crossover to constant Mach).")
     vertical: VerticalParams = Field(description="Initial vertical rates.")
 
@@ -155,17 +163,31 @@ def _turboprops() -> SpeedClassParams:
 class UasPlanParams(_Model):
     """UAS (RQ-4-like, paper II-A): random starts and multi-waypoint plans inside the box."""
 
-    count: int = Field(3, ge=0, description="Number of UAS (paper: 3).")
-    speed_kt: float = Field(340.0, gt=0, description="Airspeed, kt (RQ-4 cruise, paper II-A).")
-    alt_min_ft: float = Field(20000.0, ge=0, description="Lowest start/waypoint altitude, ft.")
-    alt_max_ft: float = Field(40000.0, ge=0, description="Highest start/waypoint altitude, ft.")
-    waypoints_min: int = Field(3, ge=1, description="Fewest waypoints.")
-    waypoints_max: int = Field(6, ge=1, description="Most waypoints.")
-    leg_min_km: float = Field(50.0, gt=0, description="Shortest leg, km.")
-    leg_max_km: float = Field(150.0, gt=0, description="Longest leg, km.")
-    margin_km: float = Field(20.0, ge=0, description="Waypoints stay this far inside the box.")
+    count: int = Field(3, ge=0, le=10000, description="Number of UAS (paper: 3).")
+    speed_kt: float = Field(
+        340.0,
+        ge=L.MIN_SPEED_KT,
+        le=L.MAX_SPEED_KT,
+        description="Airspeed, kt (RQ-4 cruise, paper II-A).",
+    )
+    alt_min_ft: float = Field(
+        20000.0, ge=0, le=L.MAX_ALT_FT, description="Lowest start/waypoint altitude, ft."
+    )
+    alt_max_ft: float = Field(
+        40000.0, ge=0, le=L.MAX_ALT_FT, description="Highest start/waypoint altitude, ft."
+    )
+    waypoints_min: int = Field(3, ge=1, le=1000, description="Fewest waypoints.")
+    waypoints_max: int = Field(6, ge=1, le=1000, description="Most waypoints.")
+    leg_min_km: float = Field(50.0, gt=0, le=L.MAX_BOX_KM, description="Shortest leg, km.")
+    leg_max_km: float = Field(150.0, gt=0, le=L.MAX_BOX_KM, description="Longest leg, km.")
+    margin_km: float = Field(
+        20.0, ge=0, le=L.MAX_BOX_KM, description="Waypoints stay this far inside the box."
+    )
     max_climb_fpm: float = Field(
-        3000.0, gt=0, description="Altitude change of a leg <= 0.8 x leg x this / speed."
+        3000.0,
+        ge=L.MIN_CLIMB_FPM,
+        le=L.MAX_CLIMB_FPM,
+        description="Altitude change of a leg <= 0.8 x leg x this / speed.",
     )
 
     @model_validator(mode="after")
@@ -181,25 +203,52 @@ class AirspaceParams(_Model):
     """Everything the synthetic generator draws from (DESIGN 8.3)."""
 
     name: str = Field("synthetic_airspace", min_length=1, description="Scenario name.")
-    n_manned: int = Field(PAPER_N_MANNED, ge=0, description="Manned aircraft (paper: 188).")
-    box_width_km: float = Field(600.0, gt=0, description="East-west extent, km (paper II).")
-    box_length_km: float = Field(300.0, gt=0, description="North-south extent, km.")
-    floor_ft: float = Field(0.0, ge=0, description="Lowest altitude, ft.")
-    ceiling_ft: float = Field(45000.0, gt=0, description="Highest altitude, ft (paper II).")
+    n_manned: int = Field(
+        PAPER_N_MANNED, ge=0, le=L.MAX_AIRCRAFT, description="Manned aircraft (paper: 188)."
+    )
+    box_width_km: float = Field(
+        600.0, ge=1.0, le=L.MAX_BOX_KM, description="East-west extent, km (paper II)."
+    )
+    box_length_km: float = Field(
+        300.0, ge=1.0, le=L.MAX_BOX_KM, description="North-south extent, km."
+    )
+    floor_ft: float = Field(0.0, ge=0, le=L.MAX_ALT_FT, description="Lowest altitude, ft.")
+    ceiling_ft: float = Field(
+        45000.0, gt=0, le=L.MAX_ALT_FT, description="Highest altitude, ft (paper II)."
+    )
     centre_lat_deg: float = Field(
         39.0, gt=-90, lt=90, description="[frame] origin: Colorado, the paper's data region."
     )
     centre_lon_deg: float = Field(-105.5, ge=-180, le=180, description="[frame] origin.")
     destination_beyond_nm: float = Field(
-        50.0, gt=0, description="Manned destinations lie this far past the box edge."
+        50.0,
+        gt=0,
+        le=L.MAX_POSITION_NM,
+        description="Manned destinations lie this far past the box edge.",
     )
-    separation_h_nm: float = Field(5.0, gt=0, description="No pair closer at t = 0, nm...")
-    separation_v_ft: float = Field(1000.0, gt=0, description="...and ft (LoS, paper IV-A).")
-    duration_s: float = Field(3600.0, gt=0, description="[sim] duration_s of the scenario.")
-    dt_s: float = Field(1.0, gt=0, description="[sim] dt_s.")
-    decision_period_s: float = Field(5.0, gt=0, description="[sim] decision_period_s.")
+    separation_h_nm: float = Field(
+        5.0,
+        ge=L.MIN_SEPARATION_NM,
+        le=L.MAX_SEPARATION_NM,
+        description="No pair closer at t = 0, nm...",
+    )
+    separation_v_ft: float = Field(
+        1000.0,
+        ge=L.MIN_SEPARATION_FT,
+        le=L.MAX_SEPARATION_FT,
+        description="...and ft (LoS, paper IV-A).",
+    )
+    duration_s: float = Field(
+        3600.0, gt=0, le=L.MAX_DURATION_S, description="[sim] duration_s of the scenario."
+    )
+    dt_s: float = Field(1.0, ge=L.MIN_DT_S, le=L.MAX_DT_S, description="[sim] dt_s.")
+    decision_period_s: float = Field(
+        5.0, gt=0, le=L.MAX_DECISION_PERIOD_S, description="[sim] decision_period_s."
+    )
     pilot: str = Field("level0", min_length=1, description="Pilot of every manned aircraft.")
-    max_rounds: int = Field(1000, ge=1, description="Rejection rounds before giving up.")
+    max_rounds: int = Field(
+        1000, ge=1, le=1_000_000, description="Rejection rounds before giving up."
+    )
     cruise: CruiseParams = Field(default_factory=CruiseParams, description="Cruise jets.")
     lower_jets: SpeedClassParams = Field(default_factory=_lower_jets, description="Lower jets.")
     turboprops: SpeedClassParams = Field(default_factory=_turboprops, description="Turboprops.")

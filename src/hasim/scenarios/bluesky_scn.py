@@ -47,6 +47,7 @@ from hasim.scenarios.importing import (
     imported_scenario,
     note_initial_los,
 )
+from hasim.scenarios.limits import MAX_BOX_KM, ascii_float, check_id
 from hasim.scenarios.schema import DynamicsConfig, ScenarioConfig
 from hasim.scenarios.traffic import (
     beyond_box_targets,
@@ -62,7 +63,7 @@ __all__ = ["UAS_TYPES", "ParsedScn", "export_scn", "import_scn", "parse_scn"]
 
 UAS_TYPES = frozenset({"GLHK", "RQ4", "RQ4A", "RQ4B"})
 """Aircraft types imported as UAS (GLHK: ICAO Doc 8643 designator of the RQ-4)."""
-_TIME = re.compile(r"^(?:(\d+):)?(?:(\d+):)?(\d+(?:\.\d*)?)\s*>(.*)$")
+_TIME = re.compile(r"^(?:([0-9]{1,6}):)?(?:([0-9]{1,6}):)?([0-9]{1,9}(?:\.[0-9]{0,9})?)\s*>(.*)$")
 _META = re.compile(r"^#\s*hasim:\s*frame\s+(\S+)\s+(\S+)\s+box\s+(\S+)\s+(\S+)\s*$")
 _ALT_FT = (-2000.0, 65000.0)  # sanity (ISA model <= 20 km); box clipping comes later
 _CAS_KT = (0.0, 1000.0)
@@ -115,18 +116,22 @@ class _Line:
         if tok == "":
             raise self.fail(what, "missing")
         try:
-            v = float(tok)
+            v = ascii_float(tok)
         except ValueError:
             raise self.fail(what, f"{tok[:40]!r} is not a number") from None
         if not lo <= v <= hi:  # also rejects NaN and infinity
             raise self.fail(what, f"{tok[:40]} is outside [{lo:g}, {hi:g}]")
         return v
 
+    def box(self, tok: str, what: str) -> float:
+        """A box side of the ``# hasim:`` comment, km: a number, or ``inf`` (unbounded)."""
+        return math.inf if tok == "inf" else self.num(tok, what, 1.0, MAX_BOX_KM)
+
     def alt(self, tok: str) -> float:
         """Altitude in m from ``FLxxx`` or feet."""
         if tok.upper().startswith("FL"):
             digits = tok[2:]
-            if not digits.isdigit():
+            if not (digits.isascii() and digits.isdigit() and len(digits) <= 4):
                 raise self.fail("alt", f"{tok[:40]!r} is not a flight level")
             ft = 100.0 * int(digits)
             if not _ALT_FT[0] <= ft <= _ALT_FT[1]:
@@ -166,8 +171,8 @@ def parse_scn(text: str, src: str = "<scn>", until_s: float | None = None) -> Pa
                 meta = (
                     lc.num(m[1], "frame lat", -89.999, 89.999),
                     lc.num(m[2], "frame lon", -180.0, 180.0),
-                    lc.num(m[3], "box width", 1e-3, math.inf),  # inf: unbounded
-                    lc.num(m[4], "box length", 1e-3, math.inf),
+                    lc.box(m[3], "box width"),
+                    lc.box(m[4], "box length"),
                 )
             continue
         t = 0.0
@@ -185,6 +190,10 @@ def parse_scn(text: str, src: str = "<scn>", until_s: float | None = None) -> Pa
             ident, key = args[1], args[1].upper()  # BlueSky ids are case-insensitive
             if not ident:
                 raise lc.fail("acid", "missing")
+            try:
+                check_id(ident)
+            except ValueError as exc:
+                raise lc.fail("acid", str(exc)) from None
             if key in acs:
                 raise lc.fail("acid", f"{ident} is created twice (also line {acs[key].line})")
             lat = lc.num(args[3], "lat", -90.0, 90.0)
@@ -394,8 +403,21 @@ def export_scn(cfg: ScenarioConfig, centre_deg: tuple[float, float] | None = Non
 
     Positions are converted with the scenario's ``[frame]`` (else ``centre_deg``, else
     (0, 0)); the state is the one :func:`~hasim.scenarios.build.build_scenario` builds.
+    Ids and the name are written verbatim, so they are checked again here (a config
+    made without validation, ``model_construct``, cannot smuggle a command in).
+
+    Raises:
+        UserError: an id outside the id grammar, or a name with a control character.
     """
     from hasim.scenarios.build import build_scenario
+
+    for k, ac in enumerate(cfg.aircraft):
+        try:
+            check_id(ac.id)
+        except ValueError as exc:
+            raise UserError(f"aircraft[{k}].id: {exc} (refused in .scn)") from None
+    if cfg.name is not None and any(ord(c) < 0x20 or ord(c) == 0x7F for c in cfg.name):
+        raise UserError(f"name {cfg.name[:40]!r}: a control character (refused in .scn)")
 
     built = build_scenario(cfg)
     st, plan = built.state, built.plan

@@ -24,10 +24,13 @@ from hasim.scenarios.fields import FieldError
 from hasim.scenarios.schema import ScenarioConfig
 
 __all__ = [
+    "MAX_TOML_BYTES",
+    "MAX_TOML_DEPTH",
     "ScenarioError",
     "apply_overrides",
     "format_loc",
     "load_scenario",
+    "loads_toml",
     "parse_scenario",
     "read_toml",
     "split_path",
@@ -174,14 +177,59 @@ def read_toml(path: str | Path, what: str = "a TOML file") -> dict[str, Any]:
         raise ScenarioError(src, "", f"is a directory, not {what}") from None
     except OSError as exc:
         raise ScenarioError(src, "", f"cannot read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_TOML_BYTES:
+        raise ScenarioError(
+            src, "", f"{len(raw)} bytes, more than the {MAX_TOML_BYTES} a TOML input may have"
+        )
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(src, "", f"not UTF-8 text (byte {exc.start})") from None
+    return loads_toml(text, src)
+
+
+MAX_TOML_BYTES: int = 64 * 2**20
+"""Largest TOML input, bytes (64 MiB: a scenario of 100000 aircraft is ~30 MB)."""
+MAX_TOML_DEPTH: int = 16
+"""Deepest nesting of tables and arrays in a TOML input (a scenario needs 4)."""
+
+
+def _depth(value: Any, limit: int) -> int:
+    """Nesting depth of dicts and lists in ``value``, counting no further than ``limit + 1``."""
+    stack: list[tuple[Any, int]] = [(value, 0)]
+    deepest = 0
+    while stack:
+        node, d = stack.pop()
+        deepest = max(deepest, d)
+        if deepest > limit:
+            return deepest
+        if isinstance(node, dict):
+            stack.extend((v, d + 1) for v in node.values())
+        elif isinstance(node, list):
+            stack.extend((v, d + 1) for v in node)
+    return deepest
+
+
+def loads_toml(text: str, source: str) -> dict[str, Any]:
+    """Parse TOML ``text`` (from ``source``) with the limits of an untrusted input: at
+    most :data:`MAX_TOML_DEPTH` levels of tables and arrays.
+
+    Raises:
+        ScenarioError: not valid TOML (with the line), or nested too deeply.
+    """
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(src, "", f"not valid TOML: {exc}") from None
+        raise ScenarioError(source, "", f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(
+            source, "", f"tables or arrays nested too deeply (at most {MAX_TOML_DEPTH})"
+        ) from None
+    if _depth(data, MAX_TOML_DEPTH) > MAX_TOML_DEPTH:
+        raise ScenarioError(
+            source, "", f"tables or arrays nested too deeply (at most {MAX_TOML_DEPTH})"
+        )
+    return data
 
 
 def load_scenario(path: str | Path) -> ScenarioConfig:

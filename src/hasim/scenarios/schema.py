@@ -14,15 +14,24 @@ from __future__ import annotations
 import math
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
 
+from hasim.scenarios import limits as L
 from hasim.scenarios.fields import (
     FieldError,
     PilotHorizonNm,
-    ResolverName,
     known_pilot_names,
 )
-from hasim.units import FT, KM, NM, deg_to_rad, fpm_to_mps, kt_to_mps, rad_to_deg
+from hasim.scenarios.sections import (
+    BoxConfig,
+    DynamicsConfig,
+    FrameConfig,
+    SaaConfig,
+    SeparationConfig,
+    SimConfig,
+    StrictModel,
+)
+from hasim.units import NM, deg_to_rad, fpm_to_mps, kt_to_mps, rad_to_deg
 
 __all__ = [
     "UAS_DEFAULT_SPEED_KT",
@@ -50,167 +59,6 @@ DEFAULT_PILOT_VARIANT: str = "belief"
 _PILOT_FIELDS = ("pilot", "pilot_base_level", "pilot_horizon_nm", "pilot_dynamic_variant")
 
 
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
-
-
-class SimConfig(_Model):
-    """``[sim]``: time and randomness of the run (DESIGN 3)."""
-
-    duration_s: float = Field(gt=0, description="Simulated time, s.")
-    dt_s: float = Field(1.0, gt=0, description="Integration step, s (DESIGN 3).")
-    decision_period_s: float = Field(
-        5.0, gt=0, description="Pilots decide every this many s (paper IV-A); a multiple of dt_s."
-    )
-    seed: int = Field(0, ge=0, description="Seed of the run's random generator.")
-    record_every_s: float | None = Field(
-        None,
-        gt=0,
-        description="Trajectory snapshot period, s; a multiple of dt_s (absent: every dt_s).",
-    )
-    kernels: Literal["numpy", "compiled"] | None = Field(
-        None,
-        description=(
-            'Hot-path implementation: "numpy" (the reference) or "compiled" (numba); '
-            "absent: compiled for runs of at least 200000 aircraft-steps, else numpy "
-            "(hasim.kernels.auto_kernels; the same results either way)."
-        ),
-    )
-
-    @model_validator(mode="after")
-    def _steps(self) -> SimConfig:
-        if self.dt_s > self.decision_period_s:
-            raise FieldError(
-                "dt_s", f"{self.dt_s} s is longer than decision_period_s {self.decision_period_s} s"
-            )
-        ratio = self.decision_period_s / self.dt_s
-        if abs(ratio - round(ratio)) > 1e-9:
-            raise FieldError(
-                "decision_period_s",
-                f"{self.decision_period_s} s is not a whole multiple of dt_s {self.dt_s} s",
-            )
-        if self.record_every_s is not None:
-            rec = self.record_every_s / self.dt_s
-            if rec < 1 - 1e-9 or abs(rec - round(rec)) > 1e-9:
-                raise FieldError(
-                    "record_every_s",
-                    f"{self.record_every_s} s is not a whole multiple of dt_s {self.dt_s} s",
-                )
-        if self.dt_s > self.duration_s:
-            raise FieldError("dt_s", f"{self.dt_s} s is longer than duration_s {self.duration_s} s")
-        return self
-
-
-class SeparationConfig(_Model):
-    """``[separation]``: loss-of-separation and NMAC cylinders (DESIGN 4, paper IV-A)."""
-
-    horizontal_nm: float = Field(5.0, gt=0, description="LoS horizontal minimum, nm.")
-    vertical_ft: float = Field(1000.0, gt=0, description="LoS vertical minimum, ft.")
-    nmac_horizontal_ft: float = Field(500.0, gt=0, description="NMAC horizontal radius, ft.")
-    nmac_vertical_ft: float = Field(100.0, gt=0, description="NMAC vertical half-height, ft.")
-
-    @model_validator(mode="after")
-    def _nested(self) -> SeparationConfig:
-        if self.nmac_horizontal_ft * FT > self.horizontal_nm * NM:
-            raise FieldError(
-                "nmac_horizontal_ft",
-                f"{self.nmac_horizontal_ft} ft is wider than the LoS minimum "
-                f"{self.horizontal_nm} nm (a collision must be a loss of separation)",
-            )
-        if self.nmac_vertical_ft > self.vertical_ft:
-            raise FieldError(
-                "nmac_vertical_ft",
-                f"{self.nmac_vertical_ft} ft is taller than the LoS minimum {self.vertical_ft} ft",
-            )
-        return self
-
-
-class SaaConfig(_Model):
-    """``[saa]``: the UAS sense-and-avoid logic (DESIGN 5)."""
-
-    resolver: ResolverName = Field(
-        "fasano", description="Resolver name (fasano/saa1, mujumdar/saa2, mvp)."
-    )
-    lookahead_s: float = Field(120.0, gt=0, description="Conflict detection look-ahead, s.")
-    zone_horizontal_nm: float = Field(
-        6.5, gt=0, description="Protected-zone horizontal semi-axis R_h, nm."
-    )
-    zone_vertical_ft: float = Field(
-        1800.0, gt=0, description="Protected-zone vertical semi-axis R_v, ft."
-    )
-    mujumdar_mode: Literal["relative", "absolute"] = Field(
-        "relative", description="SAA2 speed scaling (DESIGN 5)."
-    )
-    equipped: Literal["uas", "all", "none"] = Field(
-        "uas", description="Which aircraft run the SAA."
-    )
-    clear_margin: float = Field(
-        0.02, ge=0, lt=1, description="Release hysteresis, a fraction of zone_horizontal_nm."
-    )
-
-
-class DynamicsConfig(_Model):
-    """``[dynamics]``: aircraft dynamics and envelopes (DESIGN 3, paper II)."""
-
-    manned_tau_s: float = Field(10.0, gt=0, description="Manned heading/pitch lag, s (eqs 3-4).")
-    uas_tau_s: float = Field(1.0, gt=0, description="UAS velocity-vector lag, s (paper eq 1).")
-    manned_min_speed_kt: float = Field(150.0, gt=0, description="Slowest manned speed, kt (II-B).")
-    manned_max_speed_kt: float = Field(550.0, gt=0, description="Fastest manned speed, kt (II-B).")
-    manned_max_pitch_deg: float = Field(
-        10.0, gt=0, le=90, description="Largest manned pitch, deg (paper: +-10 deg actions)."
-    )
-    uas_max_climb_fpm: float = Field(3000.0, gt=0, description="Largest UAS climb rate, ft/min.")
-    uas_max_descent_fpm: float = Field(
-        3000.0, gt=0, description="Largest UAS descent rate, ft/min."
-    )
-    uas_min_speed_kt: float = Field(200.0, gt=0, description="Slowest UAS speed, kt.")
-    uas_max_speed_kt: float = Field(360.0, gt=0, description="Fastest UAS speed, kt.")
-    uas_capture_radius_nm: float = Field(
-        0.5, gt=0, description="A UAS waypoint counts as reached within this radius, nm."
-    )
-
-    @model_validator(mode="after")
-    def _envelopes(self) -> DynamicsConfig:
-        for who in ("manned", "uas"):
-            lo = getattr(self, f"{who}_min_speed_kt")
-            hi = getattr(self, f"{who}_max_speed_kt")
-            if lo > hi:
-                raise FieldError(f"{who}_min_speed_kt", f"{lo} kt is above {who}_max_speed_kt {hi}")
-        return self
-
-
-class BoxConfig(_Model):
-    """``[box]``: the airspace box, centred on the origin (DESIGN 3, 8.3)."""
-
-    width_km: float | None = Field(
-        None, gt=0, description="East-west extent, km (absent: unbounded)."
-    )
-    length_km: float | None = Field(
-        None, gt=0, description="North-south extent, km (absent: unbounded)."
-    )
-    floor_ft: float = Field(0.0, ge=0, description="Lowest altitude, ft.")
-    ceiling_ft: float = Field(45000.0, gt=0, description="Highest altitude, ft.")
-
-    @model_validator(mode="after")
-    def _order(self) -> BoxConfig:
-        if self.floor_ft >= self.ceiling_ft:
-            raise FieldError("floor_ft", f"{self.floor_ft} ft is not below ceiling_ft")
-        return self
-
-    def half_extent_m(self) -> tuple[float, float]:
-        """Half width (x) and half length (y), m; infinite when unbounded."""
-        hx = math.inf if self.width_km is None else 0.5 * self.width_km * KM
-        hy = math.inf if self.length_km is None else 0.5 * self.length_km * KM
-        return hx, hy
-
-
-class FrameConfig(_Model):
-    """``[frame]``: origin of the local frame, enabling lat/lon positions (DESIGN 1)."""
-
-    lat0_deg: float = Field(gt=-90, lt=90, description="Latitude of the origin, deg.")
-    lon0_deg: float = Field(ge=-180, le=180, description="Longitude of the origin, deg.")
-
-
 def _check_pair(model: BaseModel, local: tuple[str, str], geo: tuple[str, str]) -> None:
     """Exactly one of the coordinate pairs ``local`` and ``geo`` must be given, whole."""
     given = {name: getattr(model, name) is not None for name in (*local, *geo)}
@@ -225,11 +73,15 @@ def _check_pair(model: BaseModel, local: tuple[str, str], geo: tuple[str, str]) 
         )
 
 
-class PointConfig(_Model):
+class PointConfig(StrictModel):
     """A destination or waypoint: x_nm/y_nm (or lat_deg/lon_deg with ``[frame]``) and alt_ft."""
 
-    x_nm: float | None = Field(None, description="East of the origin, nm.")
-    y_nm: float | None = Field(None, description="North of the origin, nm.")
+    x_nm: float | None = Field(
+        None, ge=-L.MAX_POSITION_NM, le=L.MAX_POSITION_NM, description="East of the origin, nm."
+    )
+    y_nm: float | None = Field(
+        None, ge=-L.MAX_POSITION_NM, le=L.MAX_POSITION_NM, description="North of the origin, nm."
+    )
     lat_deg: float | None = Field(None, ge=-90, le=90, description="Latitude, deg.")
     lon_deg: float | None = Field(None, ge=-180, le=180, description="Longitude, deg.")
     alt_ft: float = Field(description="Altitude, ft.")
@@ -245,20 +97,32 @@ class PointConfig(_Model):
         return self.lat_deg is not None
 
 
-class AircraftConfig(_Model):
+class AircraftConfig(StrictModel):
     """One ``[[aircraft]]`` entry (paper II-A for UAS, II-B for manned aircraft)."""
 
-    id: str = Field(min_length=1, description="Unique name.")
+    id: str = Field(description=f"Unique name: {L.ID_RULE}.")
     kind: Literal["manned", "uas"] = Field(description="Manned aircraft or UAS.")
-    x_nm: float | None = Field(None, description="Start east of the origin, nm.")
-    y_nm: float | None = Field(None, description="Start north of the origin, nm.")
+    x_nm: float | None = Field(
+        None,
+        ge=-L.MAX_POSITION_NM,
+        le=L.MAX_POSITION_NM,
+        description="Start east of the origin, nm.",
+    )
+    y_nm: float | None = Field(
+        None,
+        ge=-L.MAX_POSITION_NM,
+        le=L.MAX_POSITION_NM,
+        description="Start north of the origin, nm.",
+    )
     lat_deg: float | None = Field(None, ge=-90, le=90, description="Start latitude, deg.")
     lon_deg: float | None = Field(None, ge=-180, le=180, description="Start longitude, deg.")
     alt_ft: float = Field(description="Start altitude, ft.")
     heading_deg: float | None = Field(
         None, ge=-360, le=360, description="Heading from north to east, deg (absent: to target)."
     )
-    speed_kt: float | None = Field(None, gt=0, description="Airspeed, kt (UAS default 340).")
+    speed_kt: float | None = Field(
+        None, gt=0, le=L.MAX_SPEED_KT, description="Airspeed, kt (UAS default 340)."
+    )
     vertical_rate_fpm: float = Field(0.0, description="Initial climb (+) or descent (-), ft/min.")
     destination: PointConfig | None = Field(None, description="Manned: where it flies to.")
     waypoints: list[PointConfig] | None = Field(None, description="UAS: mission waypoints.")
@@ -298,10 +162,8 @@ class AircraftConfig(_Model):
 
     @field_validator("id")
     @classmethod
-    def _not_blank(cls, value: str) -> str:
-        if not value.strip():
-            raise ValueError("id must not be blank")
-        return value
+    def _id_grammar(cls, value: str) -> str:
+        return L.check_id(value)
 
     @field_validator("pilot_base_level")
     @classmethod
@@ -367,18 +229,31 @@ class AircraftConfig(_Model):
         return list(self.waypoints or [])
 
 
-class ScenarioConfig(_Model):
+class ScenarioConfig(StrictModel):
     """A whole scenario file (DESIGN 8, 11)."""
 
-    name: str | None = Field(None, min_length=1, description="Scenario name (default: file stem).")
-    description: str = Field("", description="Free text.")
+    name: str | None = Field(
+        None,
+        min_length=1,
+        max_length=200,
+        pattern=r"^[^\x00-\x1f\x7f]*$",
+        description="Scenario name (default: file stem); no control characters.",
+    )
+    description: str = Field(
+        "",
+        max_length=10000,
+        pattern=r"^[^\x00-\x08\x0b-\x1f\x7f]*$",
+        description="Free text (no control characters but tabs and newlines).",
+    )
     sim: SimConfig = Field(description="Time and randomness.")
     separation: SeparationConfig = Field(default_factory=SeparationConfig, description="Minima.")
     saa: SaaConfig = Field(default_factory=SaaConfig, description="UAS sense and avoid.")
     dynamics: DynamicsConfig = Field(default_factory=DynamicsConfig, description="Dynamics.")
     box: BoxConfig = Field(default_factory=BoxConfig, description="Airspace box.")
     frame: FrameConfig | None = Field(None, description="Origin for lat/lon positions.")
-    aircraft: list[AircraftConfig] = Field(min_length=1, description="The aircraft.")
+    aircraft: list[AircraftConfig] = Field(
+        min_length=1, max_length=L.MAX_AIRCRAFT, description="The aircraft."
+    )
 
     @model_validator(mode="after")
     def _cross_checks(self) -> ScenarioConfig:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hasim.io import UserError
+from hasim.scenarios.limits import ascii_float, check_id
 from hasim.types import FloatArray
 
 __all__ = ["NUMERIC_COLUMNS", "REQUIRED_COLUMNS", "SANITY", "StateVectors", "read_state_vectors"]
@@ -81,7 +82,7 @@ def _to_float(values: list[str], col: str, src: str, where: list[str]) -> FloatA
             out[k] = math.nan
             continue
         try:
-            out[k] = float(t)
+            out[k] = ascii_float(t)
         except ValueError:
             raise _fail(src, where[k], col, f"{t[:40]!r} is not a number") from None
     return out
@@ -183,12 +184,21 @@ def read_state_vectors(path: str | Path) -> StateVectors:
         if bad.any():
             k = int(np.argmax(bad))
             raise _fail(src, where[k], c, f"{v[k]:.6g} is outside [{lo:g}, {hi:g}] (corrupt value)")
+    icao24 = [s.strip().lower() for s in cols["icao24"]]
+    callsign = [s.strip() for s in cols.get("callsign", [""] * len(where))]
+    for col, values in (("icao24", icao24), ("callsign", callsign)):
+        for k, ident in enumerate(values):
+            if ident:
+                try:
+                    check_id(ident)
+                except ValueError as exc:
+                    raise _fail(src, where[k], col, str(exc)) from None
     used = [c for c in names if c in (*REQUIRED_COLUMNS, "callsign")]
     raw = list(zip(*[[s.strip() for s in cols[c]] for c in used], strict=True))
     return StateVectors(
         num=num,
-        icao24=[s.strip().lower() for s in cols["icao24"]],
-        callsign=[s.strip() for s in cols.get("callsign", [""] * len(where))],
+        icao24=icao24,
+        callsign=callsign,
         onground=_to_bool(cols["onground"], src, where),
         where=where,
         raw=raw,

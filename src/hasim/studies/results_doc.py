@@ -94,6 +94,8 @@ def read_summary(study_dir: str | Path, name: str = "summary.json") -> dict[str,
         doc: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise UserError(f"{study_dir}: no {name} (run the study first)") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise UserError(f"{path}: {exc}") from None
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:  # JSONDecodeError
+        raise UserError(f"{path}: not a readable summary ({str(exc)[:80]})") from None
+    if not isinstance(doc, dict):
+        raise UserError(f"{path}: not a summary (a JSON object expected)")
     return doc

@@ -29,7 +29,6 @@ from __future__ import annotations
 import html
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -44,6 +43,7 @@ from pydantic import ValidationError
 from hasim import __version__
 from hasim.io import UserError
 from hasim.io.atomic import atomic_write_text
+from hasim.scenarios.loader import read_toml
 from hasim.scenarios.schema import BoxConfig, SeparationConfig
 from hasim.types import BoolArray, FloatArray, IntArray
 from hasim.units import FT, NM, m_to_ft, mps_to_fpm, mps_to_kt, rad_to_deg
@@ -159,7 +159,7 @@ def _read_table(path: Path, world: int) -> pa.Table:
         raise UserError(f"{path}: cannot read the columns ({_first_line(exc)})") from None
     table = pa.table(cols, names=list(REQUIRED_COLUMNS))
     if table.num_rows == 0:
-        raise UserError(f"{path}: no rows for world {world}")
+        raise UserError(f"--world {world}: {path} has no rows for that world")
     nulls = [c for c in REQUIRED_COLUMNS if table[c].null_count]
     if nulls:
         raise UserError(f"{path}: missing values in column(s) {', '.join(nulls)}")
@@ -269,11 +269,11 @@ def _read_config(run_dir: Path) -> tuple[str | None, SeparationConfig, BoxConfig
     path = run_dir / "config.toml"
     if not path.is_file():
         return None, SeparationConfig(), None
+    data = read_toml(path, "a run's config.toml")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
         sep = SeparationConfig.model_validate(data.get("separation", {}))
         box = BoxConfig.model_validate(data.get("box", {}))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, ValidationError, ValueError) as exc:
+    except (ValidationError, ValueError) as exc:
         raise UserError(f"{path}: {_first_line(exc)}") from None
     name = data.get("name")
     return (name if isinstance(name, str) else None), sep, box
