@@ -11,6 +11,7 @@ Layout of a study directory ``DIR`` (reference: ``docs/studies.md``)::
     DIR/results.parquet         every row of the study, sorted by run_id (written at the end
                                 by :func:`hasim.runner.results.write_results`)
     DIR/.lock                   held (flock) by the sweep process while it runs
+    DIR/.workers.lock           held (shared flock) by each worker while it runs a task
 
 Every file is written under a temporary name (``.<name>.<random>.tmp``) and renamed
 with :func:`os.replace`; a run's row is written last, so ``runs/<id>.parquet``
@@ -34,6 +35,7 @@ import pyarrow.parquet as pq
 
 from hasim.io import UserError
 from hasim.io.atomic import atomic_write_text
+from hasim.runner.ownership import WORKERS_LOCK, check_no_workers
 from hasim.runner.runs import (
     DEFAULT_KIND,
     META_PARAMS,
@@ -230,7 +232,7 @@ def _check_spec(layout: StudyLayout, plan: StudyPlan, force: bool) -> None:
     if layout.root.exists() and not layout.root.is_dir():
         raise StudyError(f"--out {layout.root}: exists and is not a directory")
     if not layout.study_file.exists():
-        ours = {d.name for d in layout.subdirs()} | {layout.lock_file.name}
+        ours = {d.name for d in layout.subdirs()} | {layout.lock_file.name, WORKERS_LOCK}
         foreign = [
             p
             for p in (layout.root.iterdir() if layout.root.is_dir() else ())
@@ -286,6 +288,8 @@ def open_study(root: Path, plan: StudyPlan, base_toml: str, force: bool = False)
 
     Raises:
         StudyError: another spec (without ``force``), locked, or not a directory.
+        UserError: workers of an earlier sweep still run into it
+            (:func:`hasim.runner.ownership.check_no_workers`).
     """
     layout = StudyLayout(Path(root))
     _check_spec(layout, plan, force)
@@ -297,6 +301,7 @@ def open_study(root: Path, plan: StudyPlan, base_toml: str, force: bool = False)
         raise StudyError(f"--out {layout.root}: cannot create it ({exc.strerror or exc})") from None
     fh = _lock(layout)
     try:
+        check_no_workers(layout.root)  # an earlier sweep's orphans must be gone
         _check_spec(layout, plan, force)  # again, now that we hold the lock
         _remove_stale_temps(layout)
         atomic_write_text(layout.study_file, plan.to_json())

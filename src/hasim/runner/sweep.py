@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import os
 import re
 import time
 import tomllib
@@ -296,7 +297,7 @@ class StudySummary:
     plan: StudyPlan = field(repr=False)
 
 
-def _run_item(item: tuple[str, tuple[RunSpec, ...], bool, bool]) -> list[RunOutcome]:
+def _run_item(item: tuple[str, tuple[RunSpec, ...], bool, bool, int | None]) -> list[RunOutcome]:
     """joblib task: a batch of runs (module level, so every backend's workers import it)."""
     return run_batch_task(*item)
 
@@ -427,7 +428,9 @@ def run_plan(
             observer.start(len(todo), len(done))
         size = batch if batch else auto_batch_size(todo, n_jobs)
         batches = plan_batches(todo, 1 if trajectories else size)
-        items = [(str(root.absolute()), b, trajectories, details) for b in batches]
+        # local workers die with this process; a remote cluster's belong to the cluster
+        owner = os.getpid() if scheduler is None else None
+        items = [(str(root.absolute()), b, trajectories, details, owner) for b in batches]
         try:
             for outcomes in map_unordered(_run_item, items, backend=backend, n_jobs=n_jobs):
                 for outcome in outcomes:

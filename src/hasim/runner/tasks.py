@@ -19,6 +19,7 @@ from typing import Any
 
 from hasim.io.atomic import atomic_write_bytes, atomic_write_text
 from hasim.runner.backends import pin_threads
+from hasim.runner.ownership import holding_study, watch_owner
 from hasim.runner.runs import RunSpec, execute_run, result_row, row_table
 from hasim.runner.study import RunOutcome, StudyLayout, parquet_bytes
 
@@ -89,7 +90,11 @@ def run_task(
 
 
 def run_batch_task(
-    root: str, specs: Sequence[RunSpec], trajectories: bool = False, details: bool = True
+    root: str,
+    specs: Sequence[RunSpec],
+    trajectories: bool = False,
+    details: bool = True,
+    owner_pid: int | None = None,
 ) -> list[RunOutcome]:
     """Execute a batch of runs (:func:`hasim.runner.batching.plan_batches`) in a worker.
 
@@ -97,8 +102,18 @@ def run_batch_task(
     as by :func:`run_task`. A batch of one, a batch with trajectories, and a batch
     whose call raises (a policy that draws random numbers, a bad config) run one by
     one through :func:`run_task`, so that every failure is recorded per run. Never
-    raises an Exception.
+    raises an Exception. With ``owner_pid`` (the sweep's process) the worker exits
+    when that process dies, and holds ``root/.workers.lock`` while it works
+    (:mod:`hasim.runner.ownership`).
     """
+    watch_owner(owner_pid)
+    with holding_study(root):
+        return _run_batch(root, specs, trajectories, details)
+
+
+def _run_batch(
+    root: str, specs: Sequence[RunSpec], trajectories: bool, details: bool
+) -> list[RunOutcome]:
     if len(specs) == 1 or trajectories:
         return [run_task(root, s, trajectories, details) for s in specs]
     pin_threads()
