@@ -523,3 +523,15 @@ def test_the_inputs_the_cases_break_are_accepted(
         assert call(argv, tmp_path, monkeypatch) == 0, argv
     assert call(["results", str(_made("study"))], tmp_path, monkeypatch) == 0
     assert call(["replay", str(_made("run")), "-o", "r.html"], tmp_path, monkeypatch) == 0
+
+
+def test_a_run_that_cannot_fit_is_refused_before_it_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Aircraft x worlds beyond the available memory: one line with both figures."""
+    monkeypatch.setattr("hasim.runner.batching._available_bytes", lambda: 100_000)
+    case = Case("too-big", ("run", "s.toml", "-o", "o"), "need about", {"s.toml": SCN})
+    check_user_error(case, tmp_path, monkeypatch, capsys)
+    err_case = Case("too-big-2", ("run", "s.toml", "-o", "o"), "2 aircraft x 1 world(s)",
+                    {"s.toml": SCN})  # fmt: skip
+    check_user_error(err_case, tmp_path / "again", monkeypatch, capsys)

@@ -29,6 +29,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from hasim.io import UserError
 from hasim.runner.runs import DEFAULT_KIND, RunKind, RunSpec, canonical_json, get_run_kind
 from hasim.scenarios.schema import ScenarioConfig
 
@@ -37,6 +38,7 @@ __all__ = [
     "BatchRunKind",
     "auto_batch_size",
     "batch_key",
+    "check_fits",
     "execute_batch",
     "plan_batches",
     "simulate_configs",
@@ -89,8 +91,14 @@ def world_bytes_estimate(n_aircraft: int) -> int:
     "World batching"): 64 KiB per aircraft slot, plus the dense pair tables of worlds
     small enough to track every pair.
     """
+    import dataclasses
+
+    from hasim.sim.params import SimParams
+
+    limit = next(f.default for f in dataclasses.fields(SimParams) if f.name == "dense_pair_limit")
     n = max(1, int(n_aircraft))
-    return 65_536 * n + 64 * n * n
+    dense = isinstance(limit, int) and n <= limit
+    return 65_536 * n + (64 * n * n if dense else 0)
 
 
 def batch_key(spec: RunSpec) -> str | None:
@@ -112,6 +120,25 @@ def world_bytes(spec: RunSpec) -> int:
     if isinstance(kind, BatchRunKind):
         return int(kind.world_bytes(data))
     return world_bytes_estimate(1)
+
+
+def check_fits(n_aircraft: int, n_worlds: int, what: str) -> None:
+    """Refuse a request that cannot fit in this machine's memory, before it runs.
+
+    The need is :func:`world_bytes_estimate` per world (an upper envelope of the
+    measured peak RSS: 471 MiB at N = 20000, docs/benchmarks.md), against
+    ``MemAvailable``.
+
+    Raises:
+        UserError: the estimate exceeds the available memory (one line with both).
+    """
+    need = n_worlds * world_bytes_estimate(n_aircraft)
+    have = _available_bytes()
+    if need > have:
+        raise UserError(
+            f"{what}: {n_aircraft} aircraft x {n_worlds} world(s) need about "
+            f"{need / 2**30:.1f} GiB, more than the {have / 2**30:.1f} GiB available"
+        )
 
 
 def _available_bytes() -> int:

@@ -110,6 +110,9 @@ def run_scenario(
     from hasim.scenarios.build import build_scenario  # the engine loads only for valid input
 
     built = build_scenario(cfg)
+    from hasim.runner.batching import check_fits
+
+    check_fits(built.state.n_aircraft, built.state.n_worlds, str(scenario))
     check_out_dir(out, force)
     from hasim.sim.engine import simulate
     from hasim.sim.recorder import ParquetRecorder

@@ -1,9 +1,12 @@
 """Streams trajectories to Parquet at a chosen rate (DESIGN 10).
 
 Rows are buffered and written as row groups, so a long run of a large airspace is
-never held whole in memory. The file is written under a temporary name and
-renamed into place by :meth:`ParquetRecorder.close`, so a crash never leaves a
-half-written ``trajectories.parquet`` behind.
+never held whole in memory; the buffer is one preallocated array per column (at most
+``rows_per_group`` rows plus one snapshot), so its memory does not depend on how many
+snapshots a run takes (one small Arrow batch per snapshot used to cost ~10 kB each,
+which grew without bound for few aircraft; issue 15 item 4). The file is written
+under a temporary name and renamed into place by :meth:`ParquetRecorder.close`, so a
+crash never leaves a half-written ``trajectories.parquet`` behind.
 """
 
 from __future__ import annotations
@@ -77,7 +80,7 @@ class ParquetRecorder:
         self.rows_per_group = rows_per_group
         self._tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
         self._writer: pq.ParquetWriter | None = None
-        self._buf: list[pa.RecordBatch] = []
+        self._cols: list[np.ndarray] | None = None  # one buffer per column of SCHEMA
         self._rows = 0
 
     def record(self, state: AircraftState, in_los: BoolArray) -> None:
@@ -101,19 +104,33 @@ class ParquetRecorder:
             state.active.reshape(flat),
             in_los.reshape(flat),
         ]
-        arrays = [pa.array(c, type=f.type) for c, f in zip(cols, SCHEMA, strict=True)]
-        self._buf.append(pa.RecordBatch.from_arrays(arrays, schema=SCHEMA))
+        if self._cols is None or self._cols[0].shape[0] < self._rows + flat:
+            self._grow(cols, self._rows + flat)
+        assert self._cols is not None
+        for buf, c in zip(self._cols, cols, strict=True):
+            buf[self._rows : self._rows + flat] = c
         self._rows += flat
-        if self._rows >= self.rows_per_group:
+        if self._rows >= self.rows_per_group:  # the row groups of the per-snapshot version
             self._flush()
 
+    def _grow(self, like: Sequence[np.ndarray], need: int) -> None:
+        """(Re)allocate the column buffers for at least ``need`` rows, keeping the rows."""
+        cap = max(need, self.rows_per_group + need - self._rows)
+        new = [np.empty(cap, dtype=np.asarray(c).dtype) for c in like]
+        if self._cols is not None:
+            for dst, src in zip(new, self._cols, strict=True):
+                dst[: self._rows] = src[: self._rows]
+        self._cols = new
+
     def _flush(self) -> None:
-        if not self._buf:
+        if self._cols is None or self._rows == 0:
             return
         if self._writer is None:
             self._writer = pq.ParquetWriter(self._tmp, SCHEMA)
-        self._writer.write_table(pa.Table.from_batches(self._buf, schema=SCHEMA))
-        self._buf = []
+        arrays = [
+            pa.array(c[: self._rows], type=f.type) for c, f in zip(self._cols, SCHEMA, strict=True)
+        ]
+        self._writer.write_table(pa.Table.from_arrays(arrays, schema=SCHEMA))
         self._rows = 0
 
     def close(self) -> None:
