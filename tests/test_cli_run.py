@@ -257,3 +257,29 @@ def test_atomic_dir(tmp_path: Path) -> None:
     assert sorted(p.name for p in final.parent.iterdir()) == ["res"]
     with pytest.raises(NotADirectoryError), atomic_dir(final / "x"):
         pass
+
+
+def test_a_killed_runs_temporary_directory_is_removed_by_the_next(tmp_path: Path) -> None:
+    """SIGKILL leaves ``.<name>.<pid>-<hex>.tmp``; the next run into the same place deletes
+    it when that pid is gone, and keeps a live process's (a run in progress)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from hasim.io.atomic import atomic_dir
+
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    dead = tmp_path / f".res.{proc.pid}-0123456789ab.tmp"
+    live = tmp_path / f".res.{os.getpid()}-ba9876543210.tmp"
+    other = tmp_path / ".other.1-00.tmp"  # another result's: not ours to judge
+    for d in (dead, live, other):
+        d.mkdir()
+        (d / "partial").write_text("x")
+    with atomic_dir(tmp_path / "res") as tmp:
+        assert tmp.name.startswith(f".res.{os.getpid()}-")
+        (tmp / "x").write_text("1")
+    assert not dead.exists() and live.is_dir() and other.is_dir()
+    assert (tmp_path / "res" / "x").read_text() == "1"

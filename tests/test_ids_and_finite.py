@@ -214,3 +214,8 @@ def test_every_accepted_scenario_gives_finite_outputs(doc: dict[str, Any]) -> No
     json.loads(text)  # strict JSON: no NaN or Infinity tokens
     assert "NaN" not in text and "Infinity" not in text
     assert json_text(summary)
+    # and what run accepts, export-scn writes and import scn reads back
+    scn = export_scn(cfg)
+    assert [a.ident for a in parse_scn(scn, "x.scn").aircraft.values()] == [
+        a.id for a in cfg.aircraft
+    ]

@@ -22,6 +22,7 @@ BatchOption = Annotated[
     typer.Option(
         "--batch",
         min=1,
+        max=4096,
         help="Seeds simulated together as worlds of one engine call (default: from the "
         "memory and the workers; 1: one run per call). The results do not change.",
     ),

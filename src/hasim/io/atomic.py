@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import secrets
 import shutil
 from collections.abc import Iterator
@@ -100,7 +101,9 @@ def _merge_into(src: Path, dst: Path) -> None:
 def atomic_dir(final_dir: str | os.PathLike[str], *, overwrite: bool = False) -> Iterator[Path]:
     """Yield a temporary sibling directory of ``final_dir``; move it into place on success.
 
-    On normal exit: if ``final_dir`` does not exist or is empty, the temporary
+    The temporary directory is named ``.<name>.<pid>-<random>.tmp``; one whose process
+    is gone (killed with SIGKILL) is deleted by the next call for the same
+    ``final_dir``. On normal exit: if ``final_dir`` does not exist or is empty, the temporary
     directory is renamed to it (one atomic rename); if it exists and is not empty,
     its same-named entries are replaced one by one with :func:`os.replace` when
     ``overwrite`` is true (other entries stay), else :class:`FileExistsError` is
@@ -122,7 +125,8 @@ def atomic_dir(final_dir: str | os.PathLike[str], *, overwrite: bool = False) ->
     if final.exists() and not final.is_dir():
         raise NotADirectoryError(f"{final} exists and is not a directory")
     created = _missing_ancestors(final)
-    tmp = final.with_name(f".{final.name}.{secrets.token_hex(6)}.tmp")
+    _remove_dead_temps(final)
+    tmp = final.with_name(f".{final.name}.{os.getpid()}-{secrets.token_hex(6)}.tmp")
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
         tmp.mkdir()  # not mkdtemp: its 0o700 mode would stick to the renamed result
@@ -147,6 +151,28 @@ def atomic_dir(final_dir: str | os.PathLike[str], *, overwrite: bool = False) ->
         shutil.rmtree(tmp, ignore_errors=True)
         _remove_created(created)
         raise
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
+
+
+def _remove_dead_temps(final: Path) -> None:
+    """Delete the temporary siblings of ``final`` whose writing process is gone (a run
+    killed with SIGKILL cannot clean up after itself; its pid is in the name)."""
+    if not final.parent.is_dir():
+        return
+    pattern = re.compile(re.escape(f".{final.name}.") + r"([0-9]+)-[0-9a-f]+\.tmp")
+    for p in final.parent.iterdir():
+        m = pattern.fullmatch(p.name)
+        if m and p.is_dir() and not p.is_symlink() and not _pid_alive(int(m.group(1))):
+            shutil.rmtree(p, ignore_errors=True)
 
 
 def _remove_created(created: list[Path]) -> None:

@@ -22,9 +22,23 @@ if TYPE_CHECKING:
 __all__ = ["summarize"]
 
 
-def _num(x: float) -> float | None:
-    """A finite float rounded to 6 decimals, or None (JSON has no NaN)."""
-    return round(float(x), 6) if math.isfinite(float(x)) else None
+def _num(x: float) -> float:
+    """A finite float rounded to 6 decimals.
+
+    Raises:
+        ValueError: NaN or infinity (a bug: validated inputs give finite figures, and a
+            ``null`` in summary.json only ever means "no such value", never NaN).
+    """
+    v = float(x)
+    if not math.isfinite(v):
+        raise ValueError(f"summary figure {v!r} is not finite")
+    return round(v, 6)
+
+
+def _done_time(x: float) -> float | None:
+    """A UAS flight time, or None: not a UAS, or it has not completed its plan (NaN marks
+    both in the metrics)."""
+    return None if math.isnan(float(x)) else _num(x)
 
 
 def summarize(result: SimResult, ids: Sequence[str], world: int = 0) -> dict[str, Any]:
@@ -35,6 +49,10 @@ def summarize(result: SimResult, ids: Sequence[str], world: int = 0) -> dict[str
     minimum horizontal separation in nm and vertical in ft, events), per-aircraft
     ``aircraft`` (deviation from plan in nm, extra path in nm, flown distance,
     UAS flight time in s, altitude clips), and means over manned aircraft and UAS.
+    Every number is finite; ``null`` means "no such value", never NaN: the
+    ``uas_flight_time_s`` of a manned aircraft or of a UAS that has not completed its
+    plan, a ``mean_*_manned``/``mean_*_uas`` without aircraft of that kind, and
+    ``mean_uas_flight_time_s`` while a UAS has not completed.
     """
     m = result.metrics
     fs = result.final_state
@@ -84,7 +102,7 @@ def summarize(result: SimResult, ids: Sequence[str], world: int = 0) -> dict[str
                 "vertical_deviation_ft": _num(m_to_ft(float(m.vertical_deviation_m[w, n]))),
                 "extra_path_nm": _num(m_to_nm(float(m.extra_path_m[w, n]))),
                 "flown_nm": _num(m_to_nm(float(m.flown_m[w, n]))),
-                "uas_flight_time_s": _num(m.uas_flight_time_s[w, n]),
+                "uas_flight_time_s": _done_time(m.uas_flight_time_s[w, n]),
                 "altitude_clips": int(m.altitude_clips[w, n]),
             }
         )
