@@ -283,3 +283,15 @@ def test_a_killed_runs_temporary_directory_is_removed_by_the_next(tmp_path: Path
         (tmp / "x").write_text("1")
     assert not dead.exists() and live.is_dir() and other.is_dir()
     assert (tmp_path / "res" / "x").read_text() == "1"
+
+
+def test_check_can_create_leaves_nothing(tmp_path: Path) -> None:
+    from hasim.io import UserError
+    from hasim.io.atomic import check_can_create
+
+    check_can_create(tmp_path / "a" / "b" / "c")
+    assert list(tmp_path.iterdir()) == []  # probed, then removed with its parents
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(UserError, match=r"^--out .*f/sub: cannot create a directory here"):
+        check_can_create(tmp_path / "f" / "sub")
+    check_can_create(tmp_path)  # an existing directory passes

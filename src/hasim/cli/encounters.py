@@ -134,6 +134,9 @@ def encounters_command(
     cfg = _config(n, horizons, pairings, seed, workers, _generator(t_cpa_s, min_range_nm))
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a directory")
+    from hasim.io.atomic import check_can_create
+
+    check_can_create(out)
     err = Console(stderr=True)
     n_cases = len(cfg.horizons_nm) * len(cfg.pairings)
     with Progress(

@@ -35,6 +35,9 @@ def scripted_command(
 
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a directory")
+    from hasim.io.atomic import check_can_create
+
+    check_can_create(out)
     err = Console(stderr=True)
     with Progress(
         TextColumn("[bold]scripted runs"),

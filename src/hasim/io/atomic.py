@@ -180,3 +180,25 @@ def _remove_created(created: list[Path]) -> None:
     for parent in reversed(created):
         with contextlib.suppress(OSError):
             parent.rmdir()
+
+
+def check_can_create(path: str | os.PathLike[str], flag: str = "--out") -> None:
+    """Refuse, before any work, an output directory that cannot be created where it is
+    asked for (a read-only or virtual file system, no permission). It is created and
+    removed again, with any parent this made; an existing directory passes.
+
+    Raises:
+        UserError: ``flag path: cannot create a directory here (reason)``.
+    """
+    final = Path(path).absolute()
+    if final.is_dir():
+        return
+    created = [*_missing_ancestors(final), final]
+    try:
+        final.mkdir(parents=True)
+    except OSError as exc:
+        _remove_created(created)
+        raise UserError(
+            f"{flag} {path}: cannot create a directory here ({exc.strerror or exc})"
+        ) from None
+    _remove_created(created)

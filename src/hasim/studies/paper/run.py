@@ -207,6 +207,9 @@ def check_paper_dir(out: Path) -> None:
             f"--out {out}: directory is not empty and holds no {MANIFEST_FILE} "
             "(not a hasim paper directory); give a new or empty directory"
         )
+    from hasim.io.atomic import check_can_create
+
+    check_can_create(out)
 
 
 def _environment() -> dict[str, Any]:
