@@ -90,23 +90,32 @@ def holding_study(root: str | Path) -> Iterator[None]:
         yield
 
 
-def check_no_workers(root: str | Path) -> None:
+def check_no_workers(root: str | Path, wait_s: float = 8 * WATCH_PERIOD_S) -> None:
     """Refuse a study directory that a worker of an earlier sweep still writes into.
 
+    The workers of a sweep that just died exit within :data:`WATCH_PERIOD_S`, so a
+    rerun started right after a kill waits up to ``wait_s`` for them before it refuses.
+
     Raises:
-        UserError: a worker holds ``root/.workers.lock``.
+        UserError: a worker still holds ``root/.workers.lock`` after ``wait_s``.
     """
     try:
         import fcntl
     except ImportError:
         return
     path = Path(root) / WORKERS_LOCK
+    deadline = time.monotonic() + wait_s
     with open(path, "ab") as fh:
-        try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise UserError(
-                f"--out {root}: workers of an earlier sweep are still running into it; "
-                "wait until they exit (they stop within a second of their sweep) or kill them"
-            ) from None
+        while True:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError:
+                if time.monotonic() >= deadline:
+                    raise UserError(
+                        f"--out {root}: workers of an earlier sweep are still running into "
+                        "it; wait until they exit (a local sweep's stop within a second of "
+                        "it) or kill them"
+                    ) from None
+                time.sleep(0.05)
         fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
