@@ -108,10 +108,11 @@ def test_grammar_ids_round_trip_through_toml_and_scn(ident: str, tmp_path: Path)
     cfg = parse_scenario(_with_id(ident), "s.toml")
     text = export_scn(cfg)
     cre = [ln for ln in text.splitlines() if ">CRE " in ln]
-    assert len(cre) == 2 and cre[0].split("CRE ", 1)[1].split(",")[0] == ident
+    assert len(cre) == 2 and cre[0].split("CRE ", 1)[1].split(",")[0] == ident  # as written
     assert len(text.splitlines()) == 3 + 2 + 2  # header, CRE, ADDWPT: no line added
     parsed = parse_scn(text, "a.scn")
-    assert [a.ident for a in parsed.aircraft.values()] == [ident, "manned1"]
+    # read as BlueSky reads it: upper case
+    assert [a.ident for a in parsed.aircraft.values()] == [ident.upper(), "MANNED1"]
     again = parse_scenario(json.loads(json.dumps(cfg.model_dump(exclude_none=True))), "x")
     assert again.aircraft[0].id == ident
     import tomllib
@@ -217,5 +218,5 @@ def test_every_accepted_scenario_gives_finite_outputs(doc: dict[str, Any]) -> No
     # and what run accepts, export-scn writes and import scn reads back
     scn = export_scn(cfg)
     assert [a.ident for a in parse_scn(scn, "x.scn").aircraft.values()] == [
-        a.id for a in cfg.aircraft
+        a.id.upper() for a in cfg.aircraft
     ]

@@ -73,10 +73,11 @@ def test_snapshot_all_47_imported_and_the_impossible_vertical_rate_reported() ->
     assert "HFY312P" in "\n".join(rep.summary_lines())
     others = [a for a in cfg.aircraft if a.id != "HFY312P"]
     by_id = {r["callsign"].strip(): r for r in src}
-    for a in others:  # unclipped: altitude, speed and vertical rate exactly as reported
+    for a in others:  # unclipped: altitude, ground speed and vertical rate as reported
         r = by_id[a.id]
         assert a.alt_ft == pytest.approx(float(r["baroaltitude"]) / FT, rel=1e-12, abs=1e-9)
-        assert a.speed_kt == pytest.approx(float(r["velocity"]) / KT, rel=1e-12)
+        gs, vz = float(r["velocity"]), float(r["vertrate"])
+        assert a.speed_kt == pytest.approx(math.hypot(gs, vz) / KT, rel=1e-12)  # 3-D
         assert a.vertical_rate_fpm == pytest.approx(float(r["vertrate"]) / FPM, abs=1e-9)
 
 
@@ -164,7 +165,8 @@ def test_half_hour_file_default_time_is_the_latest_and_low_speed_is_clipped() ->
     assert rep.time_s == 1533124490.0
     assert len(rep.imported) + sum(len(v) for v in rep.excluded.values()) == 93
     (what, clipped), *_ = rep.clipped.items()
-    assert "speed" in what and clipped["VLG64MN"] == pytest.approx(135.52483801, rel=1e-8)
+    # the 3-D speed of 135.52 kt ground speed and its vertical rate, sqrt(gs^2 + vz^2)
+    assert "speed" in what and clipped["VLG64MN"] == pytest.approx(135.53822568, rel=1e-8)
     assert next(a for a in cfg.aircraft if a.id == "VLG64MN").speed_kt == 150.0
 
 
@@ -225,7 +227,7 @@ def test_hygiene_counts_without_errors(tmp_path: Path) -> None:
     }
     clip = {k.split(" to ")[0]: v for k, v in rep.clipped.items()}
     assert clip["altitude"] == {"AAA1_bbbbb4": pytest.approx(16000.0 / FT)}
-    assert clip["speed"] == {"FAST": pytest.approx(300.0 / KT)}
+    assert clip["speed"] == {"FAST": pytest.approx(math.hypot(300.0, 40.0) / KT)}
     assert clip["vertical rate"] == {"FAST": pytest.approx(40.0 / FPM)}
     ac = {a.id: a for a in cfg.aircraft}
     assert ac["AAA1_aaaaa1"].lat_deg == 46.8  # the latest report, not the older one
@@ -337,3 +339,18 @@ def test_cli_writes_a_loadable_scenario_and_the_report(
         capsys,
     )
     assert code == 0
+
+
+def test_a_climbing_aircraft_keeps_its_reported_ground_speed(tmp_path: Path) -> None:
+    """OpenSky's velocity is a ground speed: 200 m/s at 10 m/s of climb is a 3-D speed of
+    sqrt(200^2 + 10^2) = 200.2498 m/s, whose horizontal part is the reported 200 m/s."""
+    line = "1533123640,aaaaa9,CLB9,46.8,8.3,6000.0,200.0,90.0,10.0,False"
+    cfg, _ = import_opensky(write(tmp_path, [HEADER, line]), centre_deg=(46.8, 8.3))
+    ac = cfg.aircraft[0]
+    assert ac.speed_kt is not None
+    assert ac.speed_kt * KT == pytest.approx(math.hypot(200.0, 10.0), rel=1e-12)
+    assert ac.vertical_rate_fpm * FPM == pytest.approx(10.0, rel=1e-12)
+    st = build_scenario(cfg).state
+    horizontal = float(np.hypot(st.vel[0, 0, 0], st.vel[0, 0, 1]))
+    assert horizontal == pytest.approx(200.0, rel=1e-9)  # was 199.75 (gs cos pitch)
+    assert float(st.vel[0, 0, 2]) == pytest.approx(10.0, rel=1e-9)

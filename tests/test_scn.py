@@ -106,7 +106,7 @@ def test_isa_rejects_altitudes_above_its_layers() -> None:
 def assert_same_aircraft(a: ScenarioConfig, b: ScenarioConfig) -> None:
     """Stated rounding: position 5 mm, speed 1e-3 kt, heading/pitch 1e-7 rad, altitude 1e-3 ft."""
     ba, bb = build_scenario(a), build_scenario(b)
-    assert ba.ids == bb.ids
+    assert [i.upper() for i in ba.ids] == list(bb.ids)  # BlueSky upper-cases ids
     sa, sb = ba.state, bb.state
     assert np.array_equal(sa.kind, sb.kind)
     assert np.abs(sa.pos[..., :2] - sb.pos[..., :2]).max() < 5e-3
@@ -198,7 +198,8 @@ def test_import_bluesky_style_file(tmp_path: Path) -> None:
     assert ac["LY620"].speed_kt == pytest.approx(
         float(mach_to_tas(0.80, 32000 * FT)) / KT, rel=1e-12
     )
-    assert ac["KL204"].vertical_rate_fpm == pytest.approx(1500.0)
+    # VS alone (its ALT comes after creation) is a stored rate: BlueSky stays level
+    assert ac["KL204"].vertical_rate_fpm == 0.0
     assert ac["KL204"].alt_ft == pytest.approx(20000.0) and ac["MS841"].alt_ft == pytest.approx(
         30000.0
     )
@@ -213,6 +214,7 @@ def test_import_bluesky_style_file(tmp_path: Path) -> None:
         "ignored command PAN": 1,
         "ignored command DEST to a named point": 1,
         "ignored command ALT after creation": 1,
+        "ignored command VS without ALT (a stored rate, not flown, as in BlueSky)": 1,
     }
     assert any("created after t = 0" in n for n in rep.notes)
     cfg2, rep2 = import_scn(path, box_km=(400.0, 400.0), until_s=10.0)
@@ -288,3 +290,38 @@ def test_empty_and_missing_scn(tmp_path: Path, capsys: pytest.CaptureFixture[str
         ["export-scn", str(tmp_path / "none.toml"), "--out", str(tmp_path / "x.scn")], capsys
     )
     assert code == 2 and not (tmp_path / "x.scn").exists()
+
+
+SEMANTICS = """\
+00:00:00.00>cre klm102,A320,46.5,8.0,90,FL180,250
+00:00:00.00>CRE AFR7,A320,46.6,8.2,90,FL300,250
+00:00:00.00>VS AFR7,-1500
+00:00:00.00>CRE BAW9,A320,46.3,8.6,90,FL300,250
+00:00:00.00>VS BAW9,1000
+00:00:00.00>ALT BAW9,FL250
+"""
+
+
+def test_scn_reads_as_bluesky_does(tmp_path: Path) -> None:
+    """Two of the issue's cases as BlueSky 1.1.1's stack reads them: ids are upper case; a
+    VS alone stores a rate and does not move the aircraft (it flies level), the next ALT
+    uses it when it gives none."""
+    path = tmp_path / "s.scn"
+    path.write_text(SEMANTICS)
+    cfg, rep = import_scn(path, centre_deg=(46.5, 8.3), box_km=(400.0, 400.0))
+    ac = {a.id: a for a in cfg.aircraft}
+    assert list(ac) == ["KLM102", "AFR7", "BAW9"]  # `cre klm102` -> KLM102
+    afr = ac["AFR7"]  # VS alone: level at FL300, its plan too
+    assert afr.vertical_rate_fpm == 0.0 and afr.destination is not None
+    assert afr.destination.alt_ft == pytest.approx(30000.0)
+    baw = ac["BAW9"]  # ALT without a rate takes the stored VS (1000 ft/min) toward FL250
+    assert baw.vertical_rate_fpm == pytest.approx(-1000.0)
+    assert rep.rows["ignored command VS without ALT (a stored rate, not flown, as in BlueSky)"] == 1
+    from hasim.scenarios.build import build_scenario
+    from hasim.sim.engine import simulate
+
+    short = cfg.model_copy(update={"sim": cfg.sim.model_copy(update={"duration_s": 600.0})})
+    built = build_scenario(short)
+    res = simulate(built.state, built.plan, built.params, built.pilots, np.random.default_rng(0))
+    k = list(built.ids).index("AFR7")  # flown level (before: descending at 1500 ft/min)
+    assert float(res.final_state.pos[0, k, 2]) == pytest.approx(30000.0 * FT, abs=1e-6)

@@ -86,6 +86,9 @@ class _Ac:
     wps: list[tuple[float, float, float | None]] = field(default_factory=list)
     dest: tuple[float, float] | None = None
     vz: float | None = None
+    vs_stored: float | None = None  # a VS command: the rate of the next ALT (BlueSky)
+    alt_target: float | None = None  # an ALT command's target, m (hasim's level-0 pilot
+    # holds its pitch, paper III-A, so it does not level off there; docs/traffic.md)
 
 
 @dataclass
@@ -187,7 +190,8 @@ def parse_scn(text: str, src: str = "<scn>", until_s: float | None = None) -> Pa
         if cmd in ("CRE", "CREATE"):
             if len(args) != 8:
                 raise lc.fail("", f"needs {', '.join(_CRE)} ({len(args) - 1} given)")
-            ident, key = args[1], args[1].upper()  # BlueSky ids are case-insensitive
+            key = args[1].upper()  # BlueSky upper-cases ids (case-insensitive)
+            ident = key
             if not ident:
                 raise lc.fail("acid", "missing")
             try:
@@ -218,15 +222,23 @@ def parse_scn(text: str, src: str = "<scn>", until_s: float | None = None) -> Pa
                 key = f"{cmd} after creation"
                 ignored[key] = ignored.get(key, 0) + 1
                 continue
-            if cmd == "VS":
-                ac.vz = lc.num(args[2] if len(args) > 2 else "", "vspd", -20000, 20000) * FPM
+            if cmd == "VS":  # stored for the next ALT; alone it does not move the aircraft
+                ac.vs_stored = lc.num(args[2] if len(args) > 2 else "", "vspd", -20000, 20000)
+                ac.vs_stored *= FPM
             elif cmd == "ALT":
                 target = lc.alt(args[2] if len(args) > 2 else "")
+                ac.alt_target = target
                 if len(args) > 3 and args[3]:
-                    vs = abs(lc.num(args[3], "vspd", -20000, 20000)) * FPM
-                    ac.vz = math.copysign(vs, target - ac.alt) if target != ac.alt else 0.0
+                    vs: float | None = abs(lc.num(args[3], "vspd", -20000, 20000)) * FPM
                 else:
-                    ignored["ALT without vspd"] = ignored.get("ALT without vspd", 0) + 1
+                    vs = None if ac.vs_stored is None else abs(ac.vs_stored)
+                if vs is None:
+                    ignored["ALT without vspd (levels at the target, no initial rate)"] = (
+                        ignored.get("ALT without vspd (levels at the target, no initial rate)", 0)
+                        + 1
+                    )
+                    vs = 0.0
+                ac.vz = math.copysign(vs, target - ac.alt) if target != ac.alt else 0.0
             else:
                 try:
                     float(args[2] if len(args) > 2 else "")
@@ -243,6 +255,9 @@ def parse_scn(text: str, src: str = "<scn>", until_s: float | None = None) -> Pa
                     ac.wps.append((lat, lon, lc.alt(args[4]) if has_alt else None))
             continue
         ignored[cmd] = ignored.get(cmd, 0) + 1
+    alone = sum(1 for a in acs.values() if a.vs_stored is not None and a.alt_target is None)
+    if alone:
+        ignored["VS without ALT (a stored rate, not flown, as in BlueSky)"] = alone
     return ParsedScn(acs, ignored, meta)
 
 

@@ -11,9 +11,11 @@ Two kinds of problems, kept apart (docs/traffic.md):
   with the ids.
 
 The state of each aircraft is its last report at or before the import time
-(default: the latest time in the file), as reported (no extrapolation); the ground
-speed is used as the airspeed (no wind in hasim) and the true track is converted
-to the frame's grid heading.
+(default: the latest time in the file), as reported (no extrapolation). OpenSky's
+``velocity`` is a ground speed (horizontal), so the 3-D speed is
+``sqrt(velocity^2 + vertrate^2)`` and a climbing aircraft keeps its reported
+horizontal speed (no wind in hasim: the airspeed is that 3-D speed); the true track
+is converted to the frame's grid heading.
 """
 
 from __future__ import annotations
@@ -175,8 +177,8 @@ def import_opensky(
     kid = [kid[o] for o in sel]
     rows, lat, lon, x, y = rows[sel], lat[sel], lon[sel], x[sel], y[sel]
     alt = tab.num["baroaltitude"][rows]
-    speed = tab.num["velocity"][rows]
     vz = np.nan_to_num(tab.num["vertrate"][rows], nan=0.0)
+    speed = np.hypot(tab.num["velocity"][rows], vz)  # ground speed is horizontal
     alt, speed, vz = clip_envelope(kid, alt, speed, vz, dyn, max_vertical_rate_fpm, rep)
     psi = grid_heading_from_true(lat, lon, tab.num["heading"][rows], lat0, lon0)
     dest = beyond_box_targets(
