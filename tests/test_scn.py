@@ -296,26 +296,34 @@ SEMANTICS = """\
 00:00:00.00>cre klm102,A320,46.5,8.0,90,FL180,250
 00:00:00.00>CRE AFR7,A320,46.6,8.2,90,FL300,250
 00:00:00.00>VS AFR7,-1500
+00:00:00.00>CRE EZY1,A320,46.4,8.4,90,FL180,250
+00:00:00.00>ALT EZY1,FL200
 00:00:00.00>CRE BAW9,A320,46.3,8.6,90,FL300,250
-00:00:00.00>VS BAW9,1000
+00:00:00.00>VS BAW9,-1000
 00:00:00.00>ALT BAW9,FL250
+00:00:00.00>CRE DLH4,A320,46.2,8.8,90,FL300,250
+00:00:00.00>VS DLH4,1000
+00:00:00.00>ALT DLH4,FL250
 """
 
 
 def test_scn_reads_as_bluesky_does(tmp_path: Path) -> None:
-    """Two of the issue's cases as BlueSky 1.1.1's stack reads them: ids are upper case; a
-    VS alone stores a rate and does not move the aircraft (it flies level), the next ALT
-    uses it when it gives none."""
+    """The cases as BlueSky 1.1.1 reads them (benchmarks/bluesky_scn_semantics.py run in
+    BlueSky's venv: at 60 s KLM102 is the id, AFR7 level at 30000 ft, EZY1 at +1500
+    ft/min, BAW9 at -1000, DLH4 at -1500): ids upper case; a VS alone stores a rate and
+    does not move the aircraft; ALT without a rate flies the stored VS when it points
+    at the target, else BlueSky's 1500 ft/min."""
     path = tmp_path / "s.scn"
     path.write_text(SEMANTICS)
     cfg, rep = import_scn(path, centre_deg=(46.5, 8.3), box_km=(400.0, 400.0))
     ac = {a.id: a for a in cfg.aircraft}
-    assert list(ac) == ["KLM102", "AFR7", "BAW9"]  # `cre klm102` -> KLM102
+    assert list(ac) == ["KLM102", "AFR7", "EZY1", "BAW9", "DLH4"]  # `cre klm102` -> KLM102
     afr = ac["AFR7"]  # VS alone: level at FL300, its plan too
     assert afr.vertical_rate_fpm == 0.0 and afr.destination is not None
     assert afr.destination.alt_ft == pytest.approx(30000.0)
-    baw = ac["BAW9"]  # ALT without a rate takes the stored VS (1000 ft/min) toward FL250
-    assert baw.vertical_rate_fpm == pytest.approx(-1000.0)
+    assert ac["EZY1"].vertical_rate_fpm == pytest.approx(1500.0)  # no rate, no VS
+    assert ac["BAW9"].vertical_rate_fpm == pytest.approx(-1000.0)  # the stored VS
+    assert ac["DLH4"].vertical_rate_fpm == pytest.approx(-1500.0)  # a VS the wrong way
     assert rep.rows["ignored command VS without ALT (a stored rate, not flown, as in BlueSky)"] == 1
     from hasim.scenarios.build import build_scenario
     from hasim.sim.engine import simulate

@@ -59,12 +59,22 @@ from hasim.scenarios.traffic import (
 )
 from hasim.units import FPM, FT, KM, KT, NM, m_to_ft, mps_to_fpm, mps_to_kt
 
-__all__ = ["UAS_TYPES", "ParsedScn", "export_scn", "import_scn", "parse_scn"]
+__all__ = [
+    "BLUESKY_DEFAULT_VS_FPM",
+    "UAS_TYPES",
+    "ParsedScn",
+    "export_scn",
+    "import_scn",
+    "parse_scn",
+]
 
 UAS_TYPES = frozenset({"GLHK", "RQ4", "RQ4A", "RQ4B"})
 """Aircraft types imported as UAS (GLHK: ICAO Doc 8643 designator of the RQ-4)."""
 _TIME = re.compile(r"^(?:([0-9]{1,6}):)?(?:([0-9]{1,6}):)?([0-9]{1,9}(?:\.[0-9]{0,9})?)\s*>(.*)$")
 _META = re.compile(r"^#\s*hasim:\s*frame\s+(\S+)\s+(\S+)\s+box\s+(\S+)\s+(\S+)\s*$")
+BLUESKY_DEFAULT_VS_FPM = 1500.0
+"""The rate BlueSky 1.1.1 flies an ``ALT`` without a rate and without a stored ``VS``
+towards the target (measured: ``benchmarks/bluesky_scn_semantics.py``)."""
 _ALT_FT = (-2000.0, 65000.0)  # sanity (ISA model <= 20 km); box clipping comes later
 _CAS_KT = (0.0, 1000.0)
 _CRE = ("acid", "type", "lat", "lon", "hdg", "alt", "spd")
@@ -229,15 +239,11 @@ def parse_scn(text: str, src: str = "<scn>", until_s: float | None = None) -> Pa
                 target = lc.alt(args[2] if len(args) > 2 else "")
                 ac.alt_target = target
                 if len(args) > 3 and args[3]:
-                    vs: float | None = abs(lc.num(args[3], "vspd", -20000, 20000)) * FPM
+                    vs = abs(lc.num(args[3], "vspd", -20000, 20000)) * FPM
+                elif ac.vs_stored is not None and ac.vs_stored * (target - ac.alt) > 0:
+                    vs = abs(ac.vs_stored)  # a stored VS towards the target
                 else:
-                    vs = None if ac.vs_stored is None else abs(ac.vs_stored)
-                if vs is None:
-                    ignored["ALT without vspd (levels at the target, no initial rate)"] = (
-                        ignored.get("ALT without vspd (levels at the target, no initial rate)", 0)
-                        + 1
-                    )
-                    vs = 0.0
+                    vs = BLUESKY_DEFAULT_VS_FPM * FPM
                 ac.vz = math.copysign(vs, target - ac.alt) if target != ac.alt else 0.0
             else:
                 try:
