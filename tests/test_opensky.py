@@ -354,3 +354,44 @@ def test_a_climbing_aircraft_keeps_its_reported_ground_speed(tmp_path: Path) -> 
     horizontal = float(np.hypot(st.vel[0, 0, 0], st.vel[0, 0, 1]))
     assert horizontal == pytest.approx(200.0, rel=1e-9)  # was 199.75 (gs cos pitch)
     assert float(st.vel[0, 0, 2]) == pytest.approx(10.0, rel=1e-9)
+
+
+@needs_data
+@pytest.mark.parametrize("fmt", ["parquet", "csv"])
+def test_a_traffic_library_file_imports_like_the_opensky_one(fmt: str, tmp_path: Path) -> None:
+    """The snapshot rewritten in the `traffic` library's layout (timestamp as a UTC
+    datetime, latitude/longitude, altitude in ft, groundspeed in kt, track, vertical_rate
+    in ft/min; no onground column, as traffic's own exports often have) imports to the
+    same scenario as the OpenSky CSV."""
+    import datetime as dt
+
+    src = rows(SNAPSHOT)
+    table = {
+        "timestamp": [dt.datetime.fromtimestamp(int(r["time"]), tz=dt.UTC) for r in src],
+        "icao24": [r["icao24"] for r in src],
+        "callsign": [r["callsign"] for r in src],
+        "latitude": [float(r["lat"]) for r in src],
+        "longitude": [float(r["lon"]) for r in src],
+        "altitude": [float(r["baroaltitude"]) / FT for r in src],
+        "groundspeed": [float(r["velocity"]) / KT for r in src],
+        "track": [float(r["heading"]) for r in src],
+        "vertical_rate": [float(r["vertrate"]) / FPM for r in src],
+    }
+    path = tmp_path / f"t.{fmt}"
+    if fmt == "parquet":
+        pq.write_table(pa.table(table), path)
+    else:
+        table["timestamp"] = [t.isoformat() for t in table["timestamp"]]  # 2018-...+00:00
+        pacsv.write_csv(pa.table(table), path)
+    cfg_t, rep_t = import_opensky(path)
+    cfg_o, _ = import_opensky(SNAPSHOT)
+    assert [a.id for a in cfg_t.aircraft] == [a.id for a in cfg_o.aircraft]
+    for a, b in zip(cfg_t.aircraft, cfg_o.aircraft, strict=True):
+        assert a.lat_deg == pytest.approx(b.lat_deg, abs=1e-12)
+        assert a.lon_deg == pytest.approx(b.lon_deg, abs=1e-12)
+        assert a.alt_ft == pytest.approx(b.alt_ft, rel=1e-12)
+        assert a.speed_kt == pytest.approx(b.speed_kt, rel=1e-12)
+        assert a.heading_deg == pytest.approx(b.heading_deg, abs=1e-9)
+        assert a.vertical_rate_fpm == pytest.approx(b.vertical_rate_fpm, rel=1e-9, abs=1e-9)
+    filled = {k: v for k, v in rep_t.filled.items() if "onground" in k}
+    assert filled and len(next(iter(filled.values()))) == 47  # no onground column: airborne

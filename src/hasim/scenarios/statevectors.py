@@ -25,8 +25,16 @@ import numpy as np
 from hasim.io import UserError
 from hasim.scenarios.limits import ascii_float, check_id
 from hasim.types import FloatArray
+from hasim.units import FPM, FT, KT
 
-__all__ = ["NUMERIC_COLUMNS", "REQUIRED_COLUMNS", "SANITY", "StateVectors", "read_state_vectors"]
+__all__ = [
+    "NUMERIC_COLUMNS",
+    "REQUIRED_COLUMNS",
+    "SANITY",
+    "TRAFFIC_COLUMNS",
+    "StateVectors",
+    "read_state_vectors",
+]
 
 REQUIRED_COLUMNS: tuple[str, ...] = (
     "time", "icao24", "lat", "lon", "baroaltitude", "velocity", "heading", "vertrate", "onground",
@@ -52,7 +60,22 @@ SANITY: dict[str, tuple[float, float]] = {
     "vertrate": (-1000.0, 1000.0),
 }
 """Bounds (SI, deg) outside which a value is corrupt, not merely implausible: an error."""
-_MISSING = frozenset({"", "nan", "null", "none", "na", "n/a", "<na>"})
+TRAFFIC_COLUMNS: dict[str, tuple[str, float]] = {
+    "timestamp": ("time", 1.0),
+    "icao24": ("icao24", 1.0),
+    "callsign": ("callsign", 1.0),
+    "latitude": ("lat", 1.0),
+    "longitude": ("lon", 1.0),
+    "altitude": ("baroaltitude", FT),
+    "groundspeed": ("velocity", KT),
+    "track": ("heading", 1.0),
+    "vertical_rate": ("vertrate", FPM),
+    "onground": ("onground", 1.0),
+}
+"""The ``traffic`` library's column -> (OpenSky column, factor to SI): its files carry
+feet, knots and ft/min, and a datetime ``timestamp`` (ISO 8601; naive means UTC).
+``onground`` is optional there (missing: airborne, reported as filled)."""
+_MISSING = frozenset({"", "nan", "null", "none", "na", "n/a", "<na>", "nat"})
 _TRUE = frozenset({"true", "t", "1", "yes"})
 _FALSE = frozenset({"false", "f", "0", "no"})
 
@@ -109,6 +132,10 @@ def _columns(names: list[str], src: str, where: str) -> dict[str, int]:
             raise _fail(src, where, name, "appears twice in the header")
         index[name] = k
     missing = [c for c in REQUIRED_COLUMNS if c not in index]
+    if _is_traffic(list(index)):
+        missing = [
+            c for c in TRAFFIC_COLUMNS if c not in index and c not in ("callsign", "onground")
+        ]
     if missing:
         have = ", ".join(n.strip() for n in names) or "nothing"
         raise _fail(src, where, "", f"missing column(s) {', '.join(missing)} (found: {have})")
@@ -164,6 +191,55 @@ def _read_parquet(path: Path, src: str) -> tuple[list[str], dict[str, list[str]]
     return list(index), cols, [f"row {k + 1}" for k in range(table.num_rows)]
 
 
+def _is_traffic(names: list[str]) -> bool:
+    """A file in the ``traffic`` library's layout (``latitude``, ``groundspeed``, ...)."""
+    low = {n.strip().lower() for n in names}
+    return {"latitude", "longitude", "groundspeed"} <= low and "lat" not in low
+
+
+def _unix_s(text: str) -> str:
+    """A ``traffic`` timestamp (unix s, or ISO 8601; naive = UTC) as unix seconds text."""
+    import datetime as dt
+
+    t = text.strip()
+    if t.lower() in _MISSING:
+        return ""
+    try:
+        return repr(ascii_float(t))
+    except ValueError:
+        pass
+    stamp = dt.datetime.fromisoformat(t.replace("Z", "+00:00"))  # ValueError: not a time
+    if stamp.tzinfo is None:
+        stamp = stamp.replace(tzinfo=dt.UTC)
+    return repr(stamp.timestamp())
+
+
+def _from_traffic(
+    names: list[str], cols: dict[str, list[str]], where: list[str], src: str
+) -> tuple[list[str], dict[str, list[str]], dict[str, float]]:
+    """Rename the ``traffic`` columns to OpenSky's (:data:`TRAFFIC_COLUMNS`); the factors
+    that bring their numbers to SI."""
+    out: dict[str, list[str]] = {}
+    factors: dict[str, float] = {}
+    for name in names:
+        key = name.strip().lower()
+        if key not in TRAFFIC_COLUMNS:
+            continue
+        target, factor = TRAFFIC_COLUMNS[key]
+        out[target] = cols[name]
+        if factor != 1.0:
+            factors[target] = factor
+    stamps = []
+    for k, text in enumerate(out["time"]):
+        try:
+            stamps.append(_unix_s(text))
+        except ValueError:
+            raise _fail(src, where[k], "timestamp", f"{text[:40]!r} is not a time") from None
+    out["time"] = stamps
+    out.setdefault("onground", [""] * len(where))
+    return list(out), out, factors
+
+
 def read_state_vectors(path: str | Path) -> StateVectors:
     """Parse and sanity-check an OpenSky CSV or Parquet file (``.parquet``/``.pq`` by suffix).
 
@@ -175,9 +251,12 @@ def read_state_vectors(path: str | Path) -> StateVectors:
         raise UserError(f"{src}: file not found")
     reader = _read_parquet if p.suffix.lower() in (".parquet", ".pq") else _read_csv
     names, cols, where = reader(p, src)
+    factors: dict[str, float] = {}
+    if _is_traffic(names):
+        names, cols, factors = _from_traffic(names, cols, where, src)
     if not where:
         raise _fail(src, "line 2" if reader is _read_csv else "row 1", "", "no data rows")
-    num = {c: _to_float(cols[c], c, src, where) for c in NUMERIC_COLUMNS}
+    num = {c: _to_float(cols[c], c, src, where) * factors.get(c, 1.0) for c in NUMERIC_COLUMNS}
     for c, (lo, hi) in SANITY.items():
         v = num[c]
         bad = ~np.isnan(v) & ~((v >= lo) & (v <= hi))
