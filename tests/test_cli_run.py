@@ -295,3 +295,34 @@ def test_check_can_create_leaves_nothing(tmp_path: Path) -> None:
     with pytest.raises(UserError, match=r"^--out .*f/sub: cannot create a directory here"):
         check_can_create(tmp_path / "f" / "sub")
     check_can_create(tmp_path)  # an existing directory passes
+
+
+def test_trajectories_carry_the_map_position_when_the_run_has_a_frame(tmp_path: Path) -> None:
+    """lat_deg/lon_deg are the inverse of the frame's projection of x_m/y_m (projected
+    back to 1e-6 m), alt_ft is z_m in feet; a frame-less run keeps the SI columns only."""
+    import copy
+
+    import pyarrow.parquet as pq
+
+    from hasim.geometry.frames import latlon_to_local
+    from hasim.runner.rundir import run_scenario
+    from hasim.scenarios.tomlw import dumps
+    from hasim.sim.recorder import GEO_SCHEMA, SCHEMA
+    from hasim.units import FT
+    from hostile import GOOD
+
+    doc = copy.deepcopy(GOOD)
+    doc["frame"] = {"lat0_deg": 46.5, "lon0_deg": 8.0}
+    (tmp_path / "geo.toml").write_text(dumps(doc), encoding="utf-8")
+    (tmp_path / "flat.toml").write_text(dumps(GOOD), encoding="utf-8")
+    run_scenario(tmp_path / "geo.toml", tmp_path / "geo")
+    run_scenario(tmp_path / "flat.toml", tmp_path / "flat")
+    geo = pq.read_table(tmp_path / "geo" / "trajectories.parquet")
+    flat = pq.read_table(tmp_path / "flat" / "trajectories.parquet")
+    assert geo.schema.equals(GEO_SCHEMA) and flat.schema.equals(SCHEMA)
+    assert geo.select(SCHEMA.names).equals(flat)  # the frame changes nothing else
+    x, y = latlon_to_local(geo["lat_deg"].to_numpy(), geo["lon_deg"].to_numpy(), 46.5, 8.0)
+    assert np.abs(x - geo["x_m"].to_numpy()).max() < 1e-6
+    assert np.abs(y - geo["y_m"].to_numpy()).max() < 1e-6
+    assert np.array_equal(geo["alt_ft"].to_numpy(), geo["z_m"].to_numpy() / FT)
+    assert 46.4 < float(np.min(geo["lat_deg"].to_numpy())) < 46.6

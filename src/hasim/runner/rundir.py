@@ -122,7 +122,9 @@ def run_scenario(
     try:
         with atomic_dir(out, overwrite=force) as tmp:
             (tmp / CONFIG_FILE).write_text(resolved_config_toml(cfg), encoding="utf-8")
-            recorder = ParquetRecorder(tmp / TRAJECTORIES_FILE, built.ids, every_s)
+            recorder = ParquetRecorder(
+                tmp / TRAJECTORIES_FILE, built.ids, every_s, frame_deg=built.frame_deg
+            )
             try:
                 result = simulate(
                     built.state,

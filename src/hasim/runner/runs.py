@@ -329,7 +329,7 @@ def simulate_config(
         result = simulate(built.state, built.plan, built.params, built.pilots, rng)
         return result.summary(built.ids)
     every_s = cfg.sim.record_every_s or cfg.sim.dt_s
-    recorder = ParquetRecorder(trajectory_path, built.ids, every_s)
+    recorder = ParquetRecorder(trajectory_path, built.ids, every_s, frame_deg=built.frame_deg)
     try:
         result = simulate(built.state, built.plan, built.params, built.pilots, rng, recorder)
     except BaseException:

@@ -60,6 +60,8 @@ class Built:
         pilots: pilot policies and their (W, N) assignment.
         ids: aircraft ids of world 0's slots (length N; padding slots ``"_pad<k>"``).
         world_ids: ids of every world's slots (W tuples of length N).
+        frame_deg: the ``[frame]`` origin (lat0, lon0), deg, of the scenario (of every
+            world of a batch), or None: no geographic frame.
     """
 
     state: AircraftState
@@ -68,6 +70,7 @@ class Built:
     pilots: PilotSet
     ids: tuple[str, ...]
     world_ids: tuple[tuple[str, ...], ...]
+    frame_deg: tuple[float, float] | None = None
 
 
 def sim_params(cfg: ScenarioConfig) -> SimParams:
@@ -296,7 +299,11 @@ def build_scenario(cfg: ScenarioConfig) -> Built:
         ScenarioError: a problem only visible after projecting lat/lon (start
             outside the box, no heading and the target straight above the start).
     """
-    return _stack([_world(cfg)], sim_params(cfg))
+    return dataclasses.replace(_stack([_world(cfg)], sim_params(cfg)), frame_deg=_frame(cfg))
+
+
+def _frame(cfg: ScenarioConfig) -> tuple[float, float] | None:
+    return None if cfg.frame is None else (cfg.frame.lat0_deg, cfg.frame.lon0_deg)
 
 
 def build_batch(cfgs: Sequence[ScenarioConfig], *, own_durations: bool = False) -> Built:
@@ -329,4 +336,6 @@ def build_batch(cfgs: Sequence[ScenarioConfig], *, own_durations: bool = False) 
                 "",
                 "simulation parameters differ from batch[0]; a batch shares one set",
             )
-    return _stack([_world(cfg) for cfg in cfgs], params)
+    frames = {_frame(cfg) for cfg in cfgs}
+    frame = frames.pop() if len(frames) == 1 else None
+    return dataclasses.replace(_stack([_world(cfg) for cfg in cfgs], params), frame_deg=frame)

@@ -23,7 +23,7 @@ import pyarrow.parquet as pq
 from hasim.dynamics.state import AircraftState
 from hasim.types import BoolArray
 
-__all__ = ["SCHEMA", "FanOut", "ParquetRecorder", "Recorder"]
+__all__ = ["GEO_SCHEMA", "SCHEMA", "FanOut", "ParquetRecorder", "Recorder"]
 
 SCHEMA = pa.schema(
     [
@@ -45,6 +45,12 @@ SCHEMA = pa.schema(
     ]
 )
 """Columns of ``trajectories.parquet`` (SI units, named with their unit)."""
+GEO_FIELDS = [("lat_deg", pa.float64()), ("lon_deg", pa.float64()), ("alt_ft", pa.float64())]
+"""Columns added when the run has a ``[frame]``: the position on the map (the inverse
+of the frame's azimuthal equidistant projection, :func:`hasim.geometry.frames.
+local_to_latlon`) and the altitude in feet, for overlays and ADS-B comparisons."""
+GEO_SCHEMA = pa.schema([*SCHEMA, *(pa.field(n, t) for n, t in GEO_FIELDS)])
+"""``trajectories.parquet`` of a run with a frame."""
 
 
 class Recorder(Protocol):
@@ -69,12 +75,21 @@ class ParquetRecorder:
         ids: aircraft ids of each slot (world-independent, length N).
         every_s: snapshot period, s.
         rows_per_group: rows buffered before a row group is flushed.
+        frame_deg: the scenario's ``[frame]`` origin (lat0, lon0), deg: adds the
+            :data:`GEO_FIELDS` columns (None: the :data:`SCHEMA` columns only).
     """
 
     def __init__(
-        self, path: Path, ids: Sequence[str], every_s: float, rows_per_group: int = 200_000
+        self,
+        path: Path,
+        ids: Sequence[str],
+        every_s: float,
+        rows_per_group: int = 200_000,
+        frame_deg: tuple[float, float] | None = None,
     ) -> None:
         self.path = Path(path)
+        self.frame_deg = frame_deg
+        self.schema = SCHEMA if frame_deg is None else GEO_SCHEMA
         self.ids = np.asarray(list(ids), dtype=object)
         self.every_s = float(every_s)
         self.rows_per_group = rows_per_group
@@ -104,6 +119,12 @@ class ParquetRecorder:
             state.active.reshape(flat),
             in_los.reshape(flat),
         ]
+        if self.frame_deg is not None:
+            from hasim.geometry.frames import local_to_latlon
+            from hasim.units import m_to_ft
+
+            lat, lon = local_to_latlon(cols[5], cols[6], *self.frame_deg)
+            cols += [np.asarray(lat, float), np.asarray(lon, float), m_to_ft(cols[7])]
         if self._cols is None or self._cols[0].shape[0] < self._rows + flat:
             self._grow(cols, self._rows + flat)
         assert self._cols is not None
@@ -126,18 +147,19 @@ class ParquetRecorder:
         if self._cols is None or self._rows == 0:
             return
         if self._writer is None:
-            self._writer = pq.ParquetWriter(self._tmp, SCHEMA)
+            self._writer = pq.ParquetWriter(self._tmp, self.schema)
         arrays = [
-            pa.array(c[: self._rows], type=f.type) for c, f in zip(self._cols, SCHEMA, strict=True)
+            pa.array(c[: self._rows], type=f.type)
+            for c, f in zip(self._cols, self.schema, strict=True)
         ]
-        self._writer.write_table(pa.Table.from_arrays(arrays, schema=SCHEMA))
+        self._writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
         self._rows = 0
 
     def close(self) -> None:
         """Flush, close and move the file into place atomically."""
         self._flush()
         if self._writer is None:
-            self._writer = pq.ParquetWriter(self._tmp, SCHEMA)
+            self._writer = pq.ParquetWriter(self._tmp, self.schema)
         self._writer.close()
         os.replace(self._tmp, self.path)
 

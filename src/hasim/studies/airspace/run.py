@@ -328,7 +328,11 @@ def simulate_airspace(
     t1 = time.perf_counter()
     dt = exp.scenario.sim.dt_s
     every = exp.scenario.sim.record_every_s or dt
-    inner = ParquetRecorder(trajectory_path, built.ids, every) if trajectory_path else None
+    inner = (
+        ParquetRecorder(trajectory_path, built.ids, every, frame_deg=built.frame_deg)
+        if trajectory_path
+        else None
+    )
     recorder: _SnapshotRecorder | None = None
     snapshot: Snapshot | None = None
     if snapshot_s == 0.0:  # the initial state: no recorder needed for it

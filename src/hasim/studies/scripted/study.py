@@ -240,7 +240,10 @@ def _run_one(cfg: ScenarioConfig, run_dir: Path, factory: PilotFactory | None) -
         state = built.state.replace(level=np.array([[s.level for s in specs]], np.int8))
     with atomic_dir(run_dir, overwrite=True) as tmp:
         (tmp / CONFIG_FILE).write_text(resolved_config_toml(cfg), encoding="utf-8")
-        rec = _LevelRecorder(ParquetRecorder(tmp / TRAJECTORIES_FILE, built.ids, 1.0), pilots)
+        rec = _LevelRecorder(
+            ParquetRecorder(tmp / TRAJECTORIES_FILE, built.ids, 1.0, frame_deg=built.frame_deg),
+            pilots,
+        )
         try:
             result = simulate(
                 state, built.plan, built.params, pilots, np.random.default_rng(0), rec
