@@ -91,6 +91,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         if "NoArgsIsHelpError" in kinds and getattr(exc, "ctx", None) is not None:
             typer.echo(exc.ctx.get_help())  # type: ignore[attr-defined]
             raise SystemExit(0) from None
+        if "Abort" in kinds and "ClickException" not in kinds:  # Ctrl-C: click's Abort
+            print_error("interrupted")
+            raise SystemExit(130) from None
         if "ClickException" not in kinds:
             raise
         # click's usage errors (an unknown option, a value out of its range) and its
