@@ -395,3 +395,32 @@ def test_a_traffic_library_file_imports_like_the_opensky_one(fmt: str, tmp_path:
         assert a.vertical_rate_fpm == pytest.approx(b.vertical_rate_fpm, rel=1e-9, abs=1e-9)
     filled = {k: v for k, v in rep_t.filled.items() if "onground" in k}
     assert filled and len(next(iter(filled.values()))) == 47  # no onground column: airborne
+
+
+def test_implausible_reports_are_flagged_and_missing_fields_counted(tmp_path: Path) -> None:
+    """The issue's case: airborne at 26950 ft and 82 kt is imported as reported but
+    flagged with its figures; every missing field of the file is counted, also those of
+    rows that are excluded or not the aircraft's last."""
+    slow = f"1533123640,bbbbb1,SLOW1,46.6,8.4,{26950 * FT:.3f},{82 * KT:.6f},10.0,0.0,False"
+    rows_ = [
+        HEADER,
+        *GOOD,
+        slow,
+        "1533123630,aaaaa1,AAA1,46.8,8.3,,246.7,323.9,,False",  # older row: no alt, no vz
+        "1533123640,bbbbb2,NOLAT,,8.1,10000.0,200.0,10.0,0.0,",  # excluded: missing lat
+    ]
+    cfg, rep = import_opensky(write(tmp_path, rows_))
+    assert "SLOW1" in {a.id for a in cfg.aircraft}
+    ((what, flags),) = rep.flagged.items()
+    assert "implausible" in what and list(flags) == ["SLOW1"]
+    assert flags["SLOW1"] == "82 kt at 26950 ft (at least 150 kt above 20000 ft)"
+    assert "flagged implausible" in "\n".join(rep.summary_lines())
+    assert rep.rows["rows with baroaltitude missing"] == 1
+    assert rep.rows["rows with vertrate missing"] == 1
+    assert rep.rows["rows with lat missing"] == 1
+    assert rep.rows["rows with onground missing"] == 1
+    assert "NOLAT" in rep.excluded["missing fields"]
+    # a plausible climb-out (140 kt at 3000 ft) is not flagged
+    ok = f"1533123640,bbbbb3,LOW1,46.6,8.4,{3000 * FT:.3f},{140 * KT:.6f},10.0,5.0,False"
+    _, rep2 = import_opensky(write(tmp_path, [HEADER, *GOOD, ok], "b.csv"))
+    assert rep2.flagged == {}

@@ -43,7 +43,9 @@ class ImportReport:
 
     Every aircraft of the source is in ``imported`` or in exactly one ``excluded``
     reason; ``clipped`` maps a field to ``{id: original value}``; ``filled`` lists
-    ids whose missing value was replaced; ``rows`` counts row- or command-level events.
+    ids whose missing value was replaced; ``rows`` counts row- or command-level events;
+    ``flagged`` maps a plausibility concern to ``{id: detail}`` for aircraft imported as
+    reported but worth a look (e.g. airborne far below a jet's speed at its altitude).
     """
 
     source: str
@@ -59,6 +61,7 @@ class ImportReport:
     rows: dict[str, int] = field(default_factory=dict)
     renamed: dict[str, str] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    flagged: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def exclude(self, reason: str, ident: str, detail: Any = None) -> None:
         """Record ``ident`` as excluded for ``reason``."""
@@ -80,6 +83,7 @@ class ImportReport:
             "rows": dict(self.rows),
             "renamed": dict(self.renamed),
             "notes": list(self.notes),
+            "flagged": {k: dict(v) for k, v in self.flagged.items()},
         }
 
     def summary_lines(self) -> list[str]:
@@ -98,6 +102,9 @@ class ImportReport:
             out.append(f"  excluded ({reason}): {len(items)}: {_ids(items)}")
         for what, items in self.clipped.items():
             out.append(f"  clipped {what}: {len(items)}: {_ids(items)}")
+        for what, flags in self.flagged.items():
+            shown = ", ".join(f"{k} ({v})" for k, v in flags.items())
+            out.append(f"  flagged {what}: {len(flags)}: {shown}")
         for what, ids in self.filled.items():
             out.append(f"  filled {what}: {len(ids)}: {', '.join(ids)}")
         for what, n in self.rows.items():

@@ -58,6 +58,24 @@ def _unique_ids(names: list[str], keys: list[str], report: ImportReport) -> list
     return ids
 
 
+PLAUSIBLE_MIN_SPEED_KT: tuple[tuple[float, float], ...] = ((20000.0, 150.0), (10000.0, 100.0))
+"""(altitude ft, ground speed kt), highest band first: an airborne report at or above the
+altitude and below the speed is hardly an aircraft in flight (a jet at FL200 flies 250 kt
+or more; a ground speed this low up there is a stuck transponder or a glider, not
+traffic to import)."""
+
+
+def _implausible(alt_m: float, gs_mps: float) -> str:
+    """Why an airborne report is implausible ("" when it is not)."""
+    alt_ft, gs_kt = float(m_to_ft(alt_m)), float(mps_to_kt(gs_mps))
+    for above_ft, min_kt in PLAUSIBLE_MIN_SPEED_KT:
+        if alt_ft >= above_ft and gs_kt < min_kt:
+            return (
+                f"{gs_kt:.0f} kt at {alt_ft:.0f} ft (at least {min_kt:g} kt above {above_ft:g} ft)"
+            )
+    return ""
+
+
 def _select(
     tab: StateVectors, time_s: float | None, src: str
 ) -> tuple[float, list[str], dict[str, int]]:
@@ -133,6 +151,13 @@ def import_opensky(
     if lines:
         rep.rows["rows without icao24 or time (unusable)"] = len(lines)
         rep.notes.append("unusable rows at " + ", ".join(tab.where[r] for r in lines[:50]))
+    for col in NUMERIC_COLUMNS:  # every missing field of the file, kept rows or not
+        n_missing = int(np.isnan(tab.num[col]).sum())
+        if n_missing:
+            rep.rows[f"rows with {col} missing"] = n_missing
+    n_ground = int(np.isnan(tab.onground).sum())
+    if n_ground:
+        rep.rows["rows with onground missing"] = n_ground
     dyn = DynamicsConfig()
     timed = {k for k, t in zip(tab.icao24, tab.num["time"], strict=True) if not math.isnan(t)}
     keep: list[tuple[str, int]] = []
@@ -151,6 +176,10 @@ def import_opensky(
             rep.exclude("missing fields", ident, " ".join(gone))
         else:
             keep.append((ident, r))
+            if why := _implausible(tab.num["baroaltitude"][r], tab.num["velocity"][r]):
+                rep.flagged.setdefault(
+                    "implausible: airborne below the speed envelope (imported as reported)", {}
+                )[ident] = why
             if np.isnan(tab.onground[r]):
                 rep.filled.setdefault("onground missing: taken as airborne", []).append(ident)
             if np.isnan(tab.num["vertrate"][r]):
