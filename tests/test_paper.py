@@ -120,6 +120,14 @@ def test_numbers_come_from_the_studies(paper_dir: Path, report: str) -> None:
     air = _load(paper_dir / "airspace" / "summary.json")
     assert air["n_manned"] == 40 and air["n_uas"] == 3
     assert f"{air['n_manned']} + {air['n_uas']} (paper: 188 + 3)" in report
+    # the airspace run's figures to their precision, not raw floats
+    dev = f"{air['mean_deviation_nm_manned']:.3f} / {air['mean_deviation_nm_uas']:.3f}"
+    assert f"<td>{dev}</td>" in report
+    vdev = (
+        f"{air['mean_vertical_deviation_ft_manned']:.0f} / "
+        f"{air['mean_vertical_deviation_ft_uas']:.0f}"
+    )
+    assert f"<td>{vdev}</td>" in report
 
 
 def test_manifest_has_every_stage(paper_dir: Path) -> None:

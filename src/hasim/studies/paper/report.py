@@ -92,6 +92,12 @@ def _policies() -> str:
     )
 
 
+def _fmt(x: Any, decimals: int) -> str:
+    """A number to the precision it is known to (the run's figures: nm to 0.001, ft and
+    sim-s per wall-s to 1), or n/a."""
+    return "n/a" if not isinstance(x, int | float) else f"{x:.{decimals}f}"
+
+
 def _fig1(root: Path, embed: Embedder, replays: Mapping[str, str]) -> str:
     d = root / "airspace"
     s = _read_json(d / "summary.json")
@@ -109,12 +115,12 @@ def _fig1(root: Path, embed: Embedder, replays: Mapping[str, str]) -> str:
          f"{s['los_events_uas_uas']}"),
         ("NMAC events", s["nmac_events"]),
         ("mean horizontal deviation manned / UAS (nm)",
-         f"{s['mean_deviation_nm_manned']} / {s['mean_deviation_nm_uas']}"),
+         f"{_fmt(s['mean_deviation_nm_manned'], 3)} / {_fmt(s['mean_deviation_nm_uas'], 3)}"),
         ("mean vertical deviation manned / UAS (ft)",
-         f"{s.get('mean_vertical_deviation_ft_manned')} / "
-         f"{s.get('mean_vertical_deviation_ft_uas')}"),
+         f"{_fmt(s.get('mean_vertical_deviation_ft_manned'), 0)} / "
+         f"{_fmt(s.get('mean_vertical_deviation_ft_uas'), 0)}"),
         ("UAS completed their plan", f"{s['uas_completed']} of {s['n_uas']}"),
-        ("sim-s per wall-s", t.get("sim_s_per_wall_s", "n/a")),
+        ("sim-s per wall-s", _fmt(t.get("sim_s_per_wall_s"), 0)),
     ]  # fmt: skip
     link = replays.get("airspace")
     replay = (
