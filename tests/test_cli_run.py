@@ -326,3 +326,64 @@ def test_trajectories_carry_the_map_position_when_the_run_has_a_frame(tmp_path: 
     assert np.abs(y - geo["y_m"].to_numpy()).max() < 1e-6
     assert np.array_equal(geo["alt_ft"].to_numpy(), geo["z_m"].to_numpy() / FT)
     assert 46.4 < float(np.min(geo["lat_deg"].to_numpy())) < 46.6
+
+
+@pytest.mark.parametrize("suffix", [".parquet", ".csv"])
+def test_export_to_traffic_layout_imports_back_to_the_run(
+    suffix: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`hasim export` of a run with a frame, then `hasim import opensky` of that file at
+    t = 30 s: every aircraft where the run had it then (1e-9 deg, 1e-6 ft), with its ground
+    speed, true track and vertical rate."""
+    import copy
+    import datetime as dt
+
+    import pyarrow.parquet as pq
+
+    from hasim.scenarios.opensky import import_opensky
+    from hasim.scenarios.tomlw import dumps
+    from hasim.units import FPM, KT
+    from hostile import GOOD, call
+
+    doc = copy.deepcopy(GOOD)
+    doc["frame"] = {"lat0_deg": 46.5, "lon0_deg": 8.0}
+    doc["aircraft"][1]["vertical_rate_fpm"] = 800.0
+    (tmp_path / "geo.toml").write_text(dumps(doc), encoding="utf-8")
+    assert call(["run", "geo.toml", "-o", "run"], tmp_path, monkeypatch) == 0
+    out = f"t{suffix}"
+    argv = ["export", "run", "-o", out, "--start-utc", "2018-08-01T11:00:00Z"]
+    assert call(argv, tmp_path, monkeypatch) == 0
+    t0 = dt.datetime(2018, 8, 1, 11, tzinfo=dt.UTC).timestamp()
+    cfg, _ = import_opensky(tmp_path / out, time_s=t0 + 30.0, centre_deg=(46.5, 8.0))
+    traj = pq.read_table(tmp_path / "run" / "trajectories.parquet").to_pylist()
+    at = {r["id"]: r for r in traj if r["t_s"] == 30.0}
+    assert sorted(a.id for a in cfg.aircraft) == sorted(at)
+    for a in cfg.aircraft:
+        r = at[a.id]
+        assert a.lat_deg == pytest.approx(r["lat_deg"], abs=1e-9)
+        assert a.lon_deg == pytest.approx(r["lon_deg"], abs=1e-9)
+        assert a.alt_ft == pytest.approx(r["alt_ft"], abs=1e-6)
+        gs = float(np.hypot(r["vx_mps"], r["vy_mps"]))
+        assert a.speed_kt is not None
+        assert a.speed_kt * KT == pytest.approx(float(np.hypot(gs, r["vz_mps"])), rel=1e-9)
+        assert a.vertical_rate_fpm * FPM == pytest.approx(r["vz_mps"], abs=1e-9)
+        # the exported true track, turned back to the grid by the importer, is the run's
+        # grid direction of flight
+        grid = float(np.degrees(np.arctan2(r["vx_mps"], r["vy_mps"])))
+        assert a.heading_deg is not None
+        assert abs((a.heading_deg - grid + 180.0) % 360.0 - 180.0) < 1e-6
+
+
+def test_export_refuses_a_run_without_a_frame(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from hasim.scenarios.tomlw import dumps
+    from hostile import GOOD, call
+
+    (tmp_path / "flat.toml").write_text(dumps(GOOD), encoding="utf-8")
+    assert call(["run", "flat.toml", "-o", "run"], tmp_path, monkeypatch) == 0
+    capsys.readouterr()
+    assert call(["export", "run", "-o", "t.parquet"], tmp_path, monkeypatch) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "has no [frame]" in err[0]
+    assert not (tmp_path / "t.parquet").exists()

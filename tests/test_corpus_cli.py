@@ -477,6 +477,16 @@ CASES: list[Case] = [
          setup=_copy("run")),
     Case("replay-out-dir", ("replay", "d", "-o", "sub"), "sub",
          setup=lambda r: (_copy("run")(r), (r / "sub").mkdir())),
+    # --- export
+    Case("export-not-a-run", ("export", "e", "-o", "t.parquet"), "trajectories.parquet",
+         setup=lambda r: (r / "e").mkdir()),
+    Case("export-no-frame", ("export", "d", "-o", "t.parquet"), "no [frame]",
+         setup=_copy("run")),
+    Case("export-suffix", ("export", "d", "-o", "t.json"), "--out", setup=_copy("run")),
+    Case("export-start", ("export", "d", "-o", "t.csv", "--start-utc", "yesterday"),
+         "--start-utc", setup=_copy("run")),
+    Case("export-garbage", ("export", "d", "-o", "t.csv"), "trajectories.parquet",
+         setup=_copy("run", {"trajectories.parquet": _BIN})),
     # --- policy files
     Case("train-eval-n-0", ("train", "--evaluate", "--eval-n", "0"), "--eval-n"),
     Case("train-eval-n-neg", ("train", "--evaluate", "--eval-n", "-4"), "--eval-n"),

@@ -1,4 +1,6 @@
-"""``hasim replay RUN_DIR --out replay.html``: a run's interactive replay page (DESIGN 11).
+"""``hasim replay RUN_DIR --out replay.html``: a run's interactive replay page (DESIGN 11);
+``hasim export RUN_DIR --out FILE.parquet|.csv [--start-utc T]``: its trajectories in the
+``traffic`` library's layout (:mod:`hasim.runner.export`).
 
 The page is one self-contained HTML file (plan view, 3D view, time slider, play
 controls, colouring by kind or pilot level, LoS pairs highlighted); see
@@ -38,6 +40,34 @@ def replay_command(
     Console().print(f"replay of {run_dir} -> {path} ({size_mb:.1f} MB)", highlight=False)
 
 
+def export_command(
+    run_dir: Annotated[
+        Path, typer.Argument(help="Run directory of a run with a [frame].", show_default=False)
+    ],
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="File to write: .parquet or .csv.")
+    ] = Path("trajectories_traffic.parquet"),
+    start_utc: Annotated[
+        str,
+        typer.Option("--start-utc", help="UTC time of the run's t = 0 (ISO 8601)."),
+    ] = "1970-01-01T00:00:00+00:00",
+    world: Annotated[int, typer.Option("--world", min=0, help="World of the run.")] = 0,
+) -> None:
+    """Write RUN_DIR's trajectories in the traffic library's layout (map positions, ft, kt)."""
+    import datetime as dt
+
+    from hasim.io import UserError
+    from hasim.runner.export import export_traffic
+
+    try:
+        start = dt.datetime.fromisoformat(start_utc.replace("Z", "+00:00"))
+    except ValueError:
+        raise UserError(f"--start-utc {start_utc!r}: not an ISO 8601 time") from None
+    n = export_traffic(run_dir, out, start_utc=start, world=world)
+    Console().print(f"{n} rows of {run_dir} -> {out}", highlight=False)
+
+
 def register(app: typer.Typer) -> None:
-    """Add the ``replay`` command to ``app``."""
+    """Add the ``replay`` and ``export`` commands to ``app``."""
     app.command("replay")(replay_command)
+    app.command("export")(export_command)

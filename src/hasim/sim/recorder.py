@@ -11,6 +11,7 @@ crash never leaves a half-written ``trajectories.parquet`` behind.
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,7 +24,7 @@ import pyarrow.parquet as pq
 from hasim.dynamics.state import AircraftState
 from hasim.types import BoolArray
 
-__all__ = ["GEO_SCHEMA", "SCHEMA", "FanOut", "ParquetRecorder", "Recorder"]
+__all__ = ["FRAME_KEY", "GEO_SCHEMA", "SCHEMA", "FanOut", "ParquetRecorder", "Recorder"]
 
 SCHEMA = pa.schema(
     [
@@ -50,7 +51,10 @@ GEO_FIELDS = [("lat_deg", pa.float64()), ("lon_deg", pa.float64()), ("alt_ft", p
 of the frame's azimuthal equidistant projection, :func:`hasim.geometry.frames.
 local_to_latlon`) and the altitude in feet, for overlays and ADS-B comparisons."""
 GEO_SCHEMA = pa.schema([*SCHEMA, *(pa.field(n, t) for n, t in GEO_FIELDS)])
-"""``trajectories.parquet`` of a run with a frame."""
+"""``trajectories.parquet`` of a run with a frame (its schema metadata :data:`FRAME_KEY`
+holds the frame origin ``[lat0_deg, lon0_deg]`` as JSON)."""
+FRAME_KEY = "hasim.frame"
+"""Schema-metadata key of the frame origin in a geo ``trajectories.parquet``."""
 
 
 class Recorder(Protocol):
@@ -89,7 +93,11 @@ class ParquetRecorder:
     ) -> None:
         self.path = Path(path)
         self.frame_deg = frame_deg
-        self.schema = SCHEMA if frame_deg is None else GEO_SCHEMA
+        self.schema = (
+            SCHEMA
+            if frame_deg is None
+            else GEO_SCHEMA.with_metadata({FRAME_KEY: json.dumps(list(frame_deg))})
+        )
         self.ids = np.asarray(list(ids), dtype=object)
         self.every_s = float(every_s)
         self.rows_per_group = rows_per_group
