@@ -251,3 +251,47 @@ def test_replay_in_browser(
     assert page.errors == []
     assert all(u.startswith(("file:", "data:", "about:")) for u in page.requests), page.requests
     page.close()
+
+
+CLIPPED_JS = """(() => {
+  const bad = [];
+  for (const id of ['now', 'run', 'legend', 'pairs']) {
+    const box = document.getElementById(id);
+    if (!box) continue;
+    const panel = box.closest('.panel').getBoundingClientRect();
+    for (const e of box.querySelectorAll('dd, dt, span, td, th, div')) {
+      const r = e.getBoundingClientRect();
+      if (r.width === 0) continue;
+      const out = r.right > panel.right + 0.5 || r.left < panel.left - 0.5;
+      if (e.scrollWidth > e.clientWidth + 1 || out)
+        bad.push(id + ': ' + e.tagName + ' "' + e.textContent.slice(0, 40) + '" ' +
+                 Math.round(r.left) + '-' + Math.round(r.right) + ' in ' +
+                 Math.round(panel.left) + '-' + Math.round(panel.right));
+    }
+  }
+  return bad;
+})()"""
+
+
+@pytest.mark.parametrize("width", [1400, 1920])
+def test_side_panel_values_are_not_clipped(
+    width: int, runs: dict[str, Path], browser: Chromium, tmp_path: Path
+) -> None:
+    """Issue 16 item 6: every value of the side panel (this frame, the run, the legend,
+    the LoS table) lies inside the panel and shows whole, at 1400 and 1920 px wide."""
+    html = build_replay(runs["airspace"], tmp_path / "replay.html")
+    page = browser.new_page()
+    page.open(html, width, 900)
+    end = time.monotonic() + 30
+    while not page.evaluate("!!(window.hasimReplay && window.hasimReplay.ready)"):
+        assert time.monotonic() < end, "the page never became ready"
+        time.sleep(0.05)
+    page.evaluate("window.hasimReplay.setFrame(900)")
+    assert page.evaluate(CLIPPED_JS) == []
+    assert page.evaluate("document.getElementById('run').children.length") >= 8
+    # the check can fail: squeezed to 90 px, the panel's values overflow it
+    page.evaluate(
+        "document.querySelector('main').style.gridTemplateColumns = '1fr 1fr 90px';"
+        "window.dispatchEvent(new Event('resize'))"
+    )
+    assert page.evaluate(CLIPPED_JS) != []
