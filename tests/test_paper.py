@@ -112,11 +112,20 @@ def test_numbers_come_from_the_studies(paper_dir: Path, report: str) -> None:
         {"saa.lookahead_s": 120.0, "traffic.uas.count": 3},
         {"saa.lookahead_s": 10.0, "traffic.uas.count": 6},
     ]
-    for c in sens["sensitivity"]:
-        verdicts = [x["paired_verdict"] for x in c["claims"]]
+    import html
+
+    from hasim.studies.responsibility.claims import ALL_CLAIMS
+
+    for c in sens["sensitivity"]:  # each configuration's rows carry its own verdicts
         label = ", ".join(f"{k}={v}" for k, v in c["labels"].items())
-        row = re.search(rf"<td>{re.escape(label)}</td><td>{c['n_runs']}</td>", report)
-        assert row is not None and all(v in report for v in verdicts)
+        verdict = {x["key"]: x["paired_verdict"] for x in c["claims"]}
+        for claim in ALL_CLAIMS:
+            cell = html.escape(f"{claim.text} ({claim.paper_figure})", quote=False)
+            row = (
+                f"<td>{html.escape(label, quote=False)}</td><td>{c['n_runs']}</td><td>{cell}</td>"
+                f"<td><strong>{verdict[claim.key]}</strong>"
+            )
+            assert row in report, row
     air = _load(paper_dir / "airspace" / "summary.json")
     assert air["n_manned"] == 40 and air["n_uas"] == 3
     assert f"{air['n_manned']} + {air['n_uas']} (paper: 188 + 3)" in report

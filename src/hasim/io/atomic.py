@@ -19,7 +19,13 @@ from pathlib import Path
 
 from hasim.io import UserError
 
-__all__ = ["atomic_dir", "atomic_write_bytes", "atomic_write_text"]
+__all__ = [
+    "atomic_dir",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_can_create",
+    "pid_alive",
+]
 
 
 def _fsync_dir(path: Path) -> None:
@@ -153,7 +159,9 @@ def atomic_dir(final_dir: str | os.PathLike[str], *, overwrite: bool = False) ->
         raise
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """True while a process ``pid`` exists on this machine (also when it is another
+    user's, or an unreaped zombie)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -171,7 +179,7 @@ def _remove_dead_temps(final: Path) -> None:
     pattern = re.compile(re.escape(f".{final.name}.") + r"([0-9]+)-[0-9a-f]+\.tmp")
     for p in final.parent.iterdir():
         m = pattern.fullmatch(p.name)
-        if m and p.is_dir() and not p.is_symlink() and not _pid_alive(int(m.group(1))):
+        if m and p.is_dir() and not p.is_symlink() and not pid_alive(int(m.group(1))):
             shutil.rmtree(p, ignore_errors=True)
 
 

@@ -91,14 +91,10 @@ def world_bytes_estimate(n_aircraft: int) -> int:
     "World batching"): 64 KiB per aircraft slot, plus the dense pair tables of worlds
     small enough to track every pair.
     """
-    import dataclasses
+    from hasim.sim.params import DENSE_PAIR_LIMIT
 
-    from hasim.sim.params import SimParams
-
-    limit = next(f.default for f in dataclasses.fields(SimParams) if f.name == "dense_pair_limit")
     n = max(1, int(n_aircraft))
-    dense = isinstance(limit, int) and n <= limit
-    return 65_536 * n + (64 * n * n if dense else 0)
+    return 65_536 * n + (64 * n * n if n <= DENSE_PAIR_LIMIT else 0)
 
 
 def batch_key(spec: RunSpec) -> str | None:

@@ -66,9 +66,10 @@ def export_traffic(
             "a [frame] (lat0_deg, lon0_deg) and run it again"
         )
     lat0, lon0 = (float(v) for v in json.loads(meta[FRAME_KEY.encode()]))
-    sel = (table["world"].to_numpy() == world) & table["active"].to_numpy(zero_copy_only=False)
-    if not np.any(table["world"].to_numpy() == world):
+    in_world = table["world"].to_numpy() == world
+    if not np.any(in_world):
         raise UserError(f"--world {world}: {path} has no rows for that world")
+    sel = in_world & table["active"].to_numpy(zero_copy_only=False)
     col = {n: table[n].to_numpy(zero_copy_only=False)[sel] for n in table.column_names}
     vx, vy, vz = col["vx_mps"], col["vy_mps"], col["vz_mps"]
     grid_track = np.arctan2(vx, vy)

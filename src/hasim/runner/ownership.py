@@ -28,6 +28,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from hasim.io import UserError
+from hasim.io.atomic import pid_alive
 
 __all__ = ["WATCH_PERIOD_S", "WORKERS_LOCK", "check_no_workers", "holding_study", "watch_owner"]
 
@@ -44,21 +45,11 @@ _watched: set[int] = set()
 _watched_lock = threading.Lock()
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # exists, owned by someone else
-        return True
-    return True
-
-
 def _watch(owner: int, parent: int) -> None:
     while True:
         time.sleep(WATCH_PERIOD_S)
         orphaned = parent == owner and os.getppid() != owner
-        if orphaned or not _alive(owner):
+        if orphaned or not pid_alive(owner):
             os._exit(EXIT_ORPHANED)
 
 

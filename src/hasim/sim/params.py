@@ -27,6 +27,11 @@ class BoxParams:
     y_max_m: float = math.inf
 
 
+DENSE_PAIR_LIMIT: int = 64
+"""Default :attr:`SimParams.dense_pair_limit`: worlds of at most this many aircraft keep
+every pair's metrics in dense tables."""
+
+
 @dataclass(frozen=True, slots=True)
 class SimParams:
     """Everything the step loop needs besides the state, plans and pilots.
@@ -69,7 +74,7 @@ class SimParams:
     box: BoxParams = field(default_factory=BoxParams)
     uas_capture_radius_m: float = 0.5 * NM
     record_every_s: float | None = None
-    dense_pair_limit: int = 64
+    dense_pair_limit: int = DENSE_PAIR_LIMIT
     kernels: Literal["numpy", "compiled"] = "numpy"
 
     def __post_init__(self) -> None:

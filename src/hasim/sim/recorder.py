@@ -22,7 +22,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from hasim.dynamics.state import AircraftState
+from hasim.geometry.frames import local_to_latlon
 from hasim.types import BoolArray
+from hasim.units import m_to_ft
 
 __all__ = ["FRAME_KEY", "GEO_SCHEMA", "SCHEMA", "FanOut", "ParquetRecorder", "Recorder"]
 
@@ -128,9 +130,6 @@ class ParquetRecorder:
             in_los.reshape(flat),
         ]
         if self.frame_deg is not None:
-            from hasim.geometry.frames import local_to_latlon
-            from hasim.units import m_to_ft
-
             lat, lon = local_to_latlon(cols[5], cols[6], *self.frame_deg)
             cols += [np.asarray(lat, float), np.asarray(lon, float), m_to_ft(cols[7])]
         if self._cols is None or self._cols[0].shape[0] < self._rows + flat:

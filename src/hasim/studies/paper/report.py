@@ -187,13 +187,13 @@ def _sensitivity(root: Path, embed: Embedder) -> str:
     d = root / "sensitivity"
     if not (d / SENSITIVITY_TABLE).is_file():
         return f'<p class="missing">the sensitivity stage has no {SENSITIVITY_TABLE}</p>'
-    rest = (d / SENSITIVITY_TABLE).read_text(encoding="utf-8").partition("\n")[2]
-    md = (
+    heading = (
         f"## {SECTIONS['sensitivity']}\n\nThe interaction preset with one SAA or traffic "
         "parameter changed at a time (the first configuration is the preset itself), each "
-        "judged on its own paired runs; docs/responsibility.md explains the verdicts.\n"
-        f"{rest}\n![Paired verdicts per configuration](sensitivity/{SENSITIVITY_FIGURE})\n"
+        "judged on its own paired runs; docs/responsibility.md explains the verdicts."
     )
+    md = retitle((d / SENSITIVITY_TABLE).read_text(encoding="utf-8"), heading)
+    md += f"\n![Paired verdicts per configuration](sensitivity/{SENSITIVITY_FIGURE})\n"
     return markdown_to_html(md, embed)
 
 

@@ -261,17 +261,17 @@ def oat_combos(
     Raises:
         SweepError: a path that ``base`` does not hold (no base value to vary around).
     """
+    from hasim.runner.runs import get_path
+
     centre: list[Any] = []
     for name in names:
-        node: Any = base
-        for part in (str(x) for x in split_path(name)):
-            if not isinstance(node, Mapping) or part not in node:
-                raise SweepError(
-                    f"--set {name}: the base config has no value there to vary around "
-                    "(one at a time needs one: set it in --config)"
-                )
-            node = node[part]
-        centre.append(node)
+        value = get_path(base, name)
+        if value is None:
+            raise SweepError(
+                f"--set {name}: the base config has no value there to vary around "
+                "(one at a time needs one: set it in --config)"
+            )
+        centre.append(value)
     combos = [tuple(centre)]
     for i, vals in enumerate(values):
         for v in vals:
