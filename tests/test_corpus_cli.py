@@ -431,6 +431,12 @@ CASES: list[Case] = [
          ("study", "responsibility", "--quick", "--set", "traffic.floor_ft=100",
           "--one-at-a-time", "--set", "saa.zone_vertical_ft=900", "-o", "o"),
          "saa.zone_vertical_ft"),
+    Case("study-set-lookahead-tiny",  # refused when planned, not run by run
+         ("study", "responsibility", "--quick", "--set", "saa.lookahead_s=0.5", "-o", "o"),
+         "saa.lookahead_s"),
+    Case("study-set-zone-huge",
+         ("study", "responsibility", "--quick", "--set", "saa.zone_horizontal_nm=80", "-o", "o"),
+         "saa.zone_horizontal_nm"),
     Case("study-duration", ("study", "responsibility", "--duration-s", "0", "-o", "o"),
          "duration_s"),
     Case("study-config-deep", ("study", "responsibility", "--config", "c.toml", "-o", "o"),

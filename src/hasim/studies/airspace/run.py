@@ -34,6 +34,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from hasim.dynamics.state import AircraftState
+from hasim.scenarios import limits as L
 from hasim.scenarios.airspace_config import AirspaceParams
 from hasim.scenarios.fields import ResolverName
 from hasim.scenarios.loader import parse_scenario, read_toml, validate_model
@@ -77,9 +78,17 @@ class AirspaceSaa(BaseModel):
 
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
-    lookahead_s: float | None = Field(None, gt=0, le=3600, description="Look-ahead, s.")
-    zone_horizontal_nm: float | None = Field(None, gt=0, le=100, description="R_h, nm.")
-    zone_vertical_ft: float | None = Field(None, gt=0, le=20000, description="R_v, ft.")
+    # the scenario's own ranges (hasim.scenarios.limits), so that a study refuses a value
+    # when it is planned, not run by run when each run builds its scenario
+    lookahead_s: float | None = Field(
+        None, ge=L.MIN_LOOKAHEAD_S, le=L.MAX_LOOKAHEAD_S, description="Look-ahead, s."
+    )
+    zone_horizontal_nm: float | None = Field(
+        None, ge=L.MIN_ZONE_NM, le=L.MAX_ZONE_NM, description="R_h, nm."
+    )
+    zone_vertical_ft: float | None = Field(
+        None, ge=L.MIN_ZONE_FT, le=L.MAX_ZONE_FT, description="R_v, ft."
+    )
 
 
 class AirspaceRunConfig(BaseModel):
