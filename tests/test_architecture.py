@@ -40,6 +40,7 @@ LAYERS: dict[str, int] = {
     "hasim.runner": 8,
     "hasim.studies": 9,
     "hasim.cli": 10,
+    "hasim.env": 10,
 }
 """Layer of each package (the longest matching prefix applies). A module may import
 modules of a strictly lower layer, or of its own package (the same longest prefix);

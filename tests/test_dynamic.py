@@ -14,7 +14,6 @@ ahead (status 1 for both). In the clear scene aircraft 1 is 30 km to the east.
 
 from __future__ import annotations
 
-import inspect
 import math
 from typing import Any
 
@@ -584,15 +583,6 @@ def test_bad_arguments() -> None:
         DynamicLevelK(1, rules(), reply="up")  # type: ignore[arg-type]
 
 
-_ENGINE_COPIES_LEVELS = "with_current_levels" in inspect.getsource(
-    __import__("hasim.sim.engine", fromlist=["x"])
-)
-
-
-@pytest.mark.skipif(
-    not _ENGINE_COPIES_LEVELS,
-    reason="hasim.sim.engine does not yet call hasim.pilots.dynamic.with_current_levels",
-)
 def test_engine_records_the_level_played() -> None:
     """Recorded state.level changes only at decisions where the pilot detected a conflict."""
 

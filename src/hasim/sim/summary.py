@@ -17,7 +17,7 @@ from hasim.sim.metrics import PAIR_TYPES
 from hasim.units import m_to_ft, m_to_nm
 
 if TYPE_CHECKING:
-    from hasim.sim.engine import SimResult
+    from hasim.sim.result import SimResult
 
 __all__ = ["summarize"]
 

@@ -1,0 +1,383 @@
+"""The step loop, one step at a time (DESIGN 2-7): what :func:`hasim.sim.engine.simulate` runs.
+
+A :class:`Stepper` holds one run in progress: the state, the pilots' previous actions,
+the SAA latches, the metrics and the recorder. Each :meth:`Stepper.step` advances
+every world by ``dt``:
+
+1. every ``decision_period_s`` the pilots decide (one vectorised call per policy)
+   and their actions change the manned commands (:mod:`hasim.pilots.actions`);
+2. UAS compute their waypoint-guidance velocity; every SAA-equipped aircraft runs
+   detection and, when in conflict, its resolver (:mod:`hasim.saa`) every step;
+3. the dynamics are integrated exactly (:mod:`hasim.dynamics.integrate`);
+4. waypoints advance, aircraft that finish or leave the box become inactive;
+5. the metrics and the recorder take the new state.
+
+:func:`~hasim.sim.engine.simulate` steps it to the end; the RL environment
+(:mod:`hasim.env`) steps it one decision period at a time, its agents' actions
+given by a policy of the :class:`~hasim.pilots.base.PilotSet` like any other, so an
+environment episode is the same computation as a run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hasim.dynamics.integrate import clip_uas_command, step_dynamics
+from hasim.dynamics.state import (
+    MANNED,
+    UAS,
+    AircraftState,
+    FlightPlan,
+    heading_pitch_to_velocity,
+    velocity_to_heading_pitch,
+)
+from hasim.geometry.pruning import candidate_pairs
+from hasim.pilots.actions import STRAIGHT, apply_actions
+from hasim.pilots.base import DecisionContext, PilotSet
+from hasim.pilots.dynamic import with_current_levels
+from hasim.saa.base import Resolver
+from hasim.saa.detection import sense_and_avoid, sense_and_avoid_compiled
+from hasim.saa.envelope import Envelope
+from hasim.saa.guidance import advance_waypoints, waypoint_velocity
+from hasim.saa.registry import resolver_from_params
+from hasim.sim.metrics import MetricsAccumulator
+from hasim.sim.params import SimParams
+from hasim.sim.recorder import Recorder
+from hasim.sim.result import SimResult
+from hasim.types import BoolArray, FloatArray, Int8Array, IntArray
+
+__all__ = ["Stepper"]
+
+_BRUTE_PAIRS_PER_WORLD = 4096
+"""Ordered (own, intruder) pairs per world above which SAA detection uses pruned candidates.
+
+Few owners (3 UAS among 191 aircraft) or small worlds (Monte Carlo encounters) are
+cheapest as all (own, intruder) pairs; many owners ("all" equipped) go through the
+swept-box candidates of :func:`hasim.geometry.pruning.candidate_pairs`, which return
+every pair that can come within the zone's bounding cylinder within the look-ahead.
+"""
+
+
+class _SaaPairs:
+    """Builds the ordered (world, own, intruder) pairs the SAA checks each step."""
+
+    def __init__(self, state: AircraftState, equipped: BoolArray, params: SimParams) -> None:
+        n = state.n_aircraft
+        self.params = params
+        n_own = int(equipped.sum(axis=1).max()) if equipped.size else 0
+        self.brute = n_own * n <= _BRUTE_PAIRS_PER_WORLD
+        if self.brute:
+            ww, ii = np.nonzero(equipped)
+            jj = np.tile(np.arange(n), ww.size)
+            self.w = np.repeat(ww, n)
+            self.i = np.repeat(ii, n)
+            keep = self.i != jj
+            self.w, self.i, self.j = self.w[keep], self.i[keep], jj[keep]
+
+    def pairs(
+        self, state: AircraftState, equipped: BoolArray, latched: IntArray
+    ) -> tuple[IntArray, IntArray, IntArray]:
+        """Pairs whose own aircraft is equipped and active and whose intruder is active."""
+        if self.brute:
+            keep = (
+                equipped[self.w, self.i]
+                & state.active[self.w, self.i]
+                & state.active[self.w, self.j]
+            )
+            return self.w[keep], self.i[keep], self.j[keep]
+        saa = self.params.saa
+        cw, ci, cj = candidate_pairs(
+            state.pos, state.vel, state.active, saa.r_h_m, saa.r_v_m, saa.lookahead_s
+        )
+        lw, li = np.nonzero(latched >= 0)
+        lj = latched[lw, li]
+        w = np.concatenate([cw, cw, lw])
+        i = np.concatenate([ci, cj, li])
+        j = np.concatenate([cj, ci, lj])
+        keep = equipped[w, i] & state.active[w, i] & state.active[w, j]
+        key = np.sort((w[keep] * state.n_aircraft + i[keep]) * state.n_aircraft + j[keep])
+        if key.size > 1:  # a latched pair can also be a candidate: drop the repeat
+            key = key[np.concatenate(([True], key[1:] != key[:-1]))]
+        wi, j_out = np.divmod(key, state.n_aircraft)
+        w_out, i_out = np.divmod(wi, state.n_aircraft)
+        return w_out, i_out, j_out
+
+
+def _saa(
+    state: AircraftState,
+    equipped: BoolArray,
+    v_plan: FloatArray,
+    latched: IntArray,
+    saa_pairs: _SaaPairs | None,
+    resolver: Resolver,
+    params: SimParams,
+    envelope: Envelope,
+) -> tuple[FloatArray, IntArray]:
+    """One SAA step: the compiled scan (``saa_pairs`` None) or the reference pair list."""
+    if saa_pairs is None:
+        v_cmd, lat, _ = sense_and_avoid_compiled(
+            state.pos, state.vel, state.speed, equipped, state.active, v_plan, latched,
+            resolver, params.saa, envelope,
+        )  # fmt: skip
+        return v_cmd, lat
+    pw, pi, pj = saa_pairs.pairs(state, equipped, latched)
+    v_cmd, lat, _ = sense_and_avoid(
+        state.pos, state.vel, state.speed, equipped, v_plan, pw, pi, pj, latched,
+        resolver, params.saa, envelope,
+    )  # fmt: skip
+    return v_cmd, lat
+
+
+def _equipped(state: AircraftState, params: SimParams) -> BoolArray:
+    eq: BoolArray
+    if params.saa_equipped == "none":
+        eq = np.zeros_like(state.active)
+    elif params.saa_equipped == "all":
+        eq = state.active.copy()
+    else:
+        eq = state.active & (state.kind == UAS)
+    return eq
+
+
+def _envelope(state: AircraftState, params: SimParams) -> Envelope:
+    """Velocity envelope of every aircraft for the SAA (m/s).
+
+    UAS: the speed band and climb/descent limits of the dynamics. Manned: their
+    constant speed, and the vertical rate of the largest pitch command.
+    """
+    dyn = params.dynamics
+    uas = state.kind == UAS
+    vz_m = state.speed * np.sin(dyn.max_pitch_rad)
+    return Envelope(
+        speed_min=np.where(uas, dyn.uas_min_speed_mps, state.speed),
+        speed_max=np.where(uas, dyn.uas_max_speed_mps, state.speed),
+        vz_min=np.where(uas, -dyn.uas_max_descent_mps, -vz_m),
+        vz_max=np.where(uas, dyn.uas_max_climb_mps, vz_m),
+    )
+
+
+@dataclass(frozen=True)
+class _Finish:
+    """What :func:`_finished_manned` needs of the (fixed) plan, computed once per run."""
+
+    start: FloatArray
+    leg: FloatArray
+    length2: FloatArray
+
+    @classmethod
+    def of(cls, plan: FlightPlan) -> _Finish:
+        dest = plan.final_target()[..., :2]
+        start = plan.start[..., :2]
+        leg = dest - start
+        return cls(start, leg, np.einsum("...k,...k->...", leg, leg))
+
+
+def _finished_manned(state: AircraftState, fin: _Finish) -> BoolArray:
+    """Manned aircraft whose horizontal progress passed the destination's plane."""
+    along = np.einsum("...k,...k->...", state.pos[..., :2] - fin.start, fin.leg)
+    done: BoolArray = (state.kind == MANNED) & (fin.length2 > 0) & (along >= fin.length2)
+    return done
+
+
+def _outside_box(state: AircraftState, params: SimParams) -> BoolArray:
+    b = params.box
+    x, y = state.pos[..., 0], state.pos[..., 1]
+    out: BoolArray = (x < b.x_min_m) | (x > b.x_max_m) | (y < b.y_min_m) | (y > b.y_max_m)
+    return out
+
+
+def _decide(
+    state: AircraftState,
+    plan: FlightPlan,
+    pilots: PilotSet,
+    prev_action: Any,
+    rng: np.random.Generator,
+    max_pitch: float,
+    per_world: bool,
+) -> tuple[AircraftState, Any]:
+    """Every policy decides for its aircraft; the actions update the manned commands."""
+    manned = state.active & (state.kind == MANNED)
+    actions = np.full(state.active.shape, STRAIGHT, dtype=np.int8)
+    any_ctrl = np.zeros_like(manned)
+    cache: dict[Any, Any] = {}
+    for k, policy in enumerate(pilots.policies):
+        ctrl = manned & (pilots.assignment == k)
+        if not np.any(ctrl):
+            continue
+        ctx = DecisionContext(state, plan, ctrl, prev_action, rng, cache, per_world)
+        actions = np.where(ctrl, policy.decide(ctx), actions).astype(np.int8)
+        any_ctrl |= ctrl
+    psi_cmd, theta_cmd = apply_actions(state.psi_cmd, state.theta_cmd, actions, any_ctrl, max_pitch)
+    prev = np.where(any_ctrl, actions, prev_action).astype(np.int8)
+    state = state.replace(psi_cmd=psi_cmd, theta_cmd=theta_cmd)
+    return with_current_levels(state, pilots), prev
+
+
+class Stepper:
+    """One run of the step loop in progress (module doc); :meth:`step` advances ``dt``.
+
+    Args:
+        state: initial state (W worlds of N slots); validated, every policy reset.
+        plan: flight plans.
+        params: simulation parameters.
+        pilots: the policy of every manned aircraft.
+        rng: the only source of randomness (pilot exploration, if any).
+        recorder: optional trajectory recorder (snapshots every ``recorder.every_s``).
+        world_steps: per world, the step after which it ends (its state and metrics
+            kept in :attr:`ended`, its aircraft made inactive); None: every world
+            runs ``params.n_steps``.
+
+    Attributes:
+        state: the current state.
+        k: steps done.
+        n_steps: steps of the whole run.
+        prev_action: (W, N) each pilot's last action code.
+        metrics: the metrics accumulated so far.
+        ended: results of the worlds of ``world_steps`` that have ended.
+        timings_s: wall time per phase so far (benchmarks only).
+    """
+
+    def __init__(
+        self,
+        state: AircraftState,
+        plan: FlightPlan,
+        params: SimParams,
+        pilots: PilotSet,
+        rng: np.random.Generator,
+        recorder: Recorder | None = None,
+        world_steps: Sequence[int] | None = None,
+    ) -> None:
+        state.validate()
+        for policy in pilots.policies:
+            policy.reset(state)
+        self.state, self.plan, self.params, self.pilots, self.rng = state, plan, params, pilots, rng
+        self.recorder = recorder
+        self.per_world = world_steps is not None
+        self.n_steps = params.n_steps if world_steps is None else max(world_steps)
+        self._ends: dict[int, list[int]] = {}  # step -> the worlds that end there (not last)
+        for w, n_w in enumerate(world_steps or ()):
+            if n_w < self.n_steps:
+                self._ends.setdefault(n_w, []).append(w)
+        self.ended: dict[int, SimResult] = {}
+        self._resolver = resolver_from_params(params.saa)
+        self.metrics = MetricsAccumulator(state, plan, params)
+        self.prev_action: Int8Array = np.full(state.active.shape, STRAIGHT, dtype=np.int8)
+        self._latched: IntArray = np.full(state.active.shape, -1, dtype=np.int64)
+        self._compiled = params.kernels == "compiled"
+        # the compiled scan finds its own pairs
+        self._saa_pairs = (
+            None if self._compiled else _SaaPairs(state, _equipped(state, params), params)
+        )
+        self._envelope = _envelope(state, params)
+        self._finish = _Finish.of(plan)
+        self._uas = state.kind == UAS
+        self._manned = state.kind == MANNED
+        self._rec_every = max(1, round(recorder.every_s / params.dt_s)) if recorder else 0
+        phases = ("decide", "saa", "dynamics", "metrics", "record")
+        self.timings_s: dict[str, float] = dict.fromkeys(phases, 0.0)
+        if recorder is not None:
+            recorder.record(state, self.metrics.in_los)
+        self._t0 = state.t
+        self.k = 0
+
+    @property
+    def decision_due(self) -> bool:
+        """The next :meth:`step` starts with a pilot decision."""
+        return self.k % self.params.decide_every == 0
+
+    def step(self) -> None:
+        """Advance every world by ``dt`` (module doc, 1-5)."""
+        state, params, k = self.state, self.params, self.k
+        dyn = params.dynamics
+        c0 = time.perf_counter()
+        if k % params.decide_every == 0:
+            state, self.prev_action = _decide(
+                state, self.plan, self.pilots, self.prev_action, self.rng,
+                dyn.max_pitch_rad, self.per_world,
+            )  # fmt: skip
+        c1 = time.perf_counter()
+        v_plan = _plan_velocity(state, self.plan, params)
+        equipped = _equipped(state, params)
+        psi_eff, theta_eff = state.psi_cmd, state.theta_cmd
+        if np.any(equipped):
+            v_cmd, self._latched = _saa(
+                state, equipped, v_plan, self._latched, self._saa_pairs, self._resolver,
+                params, self._envelope,
+            )  # fmt: skip
+            resolving = self._manned & (self._latched >= 0)
+            if np.any(resolving):
+                _, psi_r, th_r = velocity_to_heading_pitch(v_cmd)
+                th_r = np.clip(th_r, -dyn.max_pitch_rad, dyn.max_pitch_rad)
+                psi_eff = np.where(resolving, psi_r, psi_eff)
+                theta_eff = np.where(resolving, th_r, theta_eff)
+        else:
+            v_cmd = v_plan
+        vel_cmd = np.where(self._uas[..., None], clip_uas_command(v_cmd, dyn), state.vel_cmd)
+        c2 = time.perf_counter()
+        prev = state
+        state, clipped = step_dynamics(
+            state, params.dt_s, dyn, psi_eff, theta_eff, vel_cmd, compiled=self._compiled
+        )
+        uas = self._uas
+        wp_index, reached = advance_waypoints(
+            state.pos,
+            prev.pos,
+            state.wp_index,
+            self.plan.waypoints,
+            self.plan.n_waypoints,
+            params.uas_capture_radius_m,
+        )
+        uas_done = reached & uas & prev.active
+        wp_index = np.where(uas & prev.active, wp_index, state.wp_index)
+        gone = _outside_box(state, params) | uas_done | _finished_manned(state, self._finish)
+        state = state.replace(wp_index=wp_index, active=state.active & ~gone)
+        self._latched = np.where(state.active, self._latched, -1)
+        c3 = time.perf_counter()
+        self.metrics.update(prev, state, clipped, uas_done, params.dt_s)
+        c4 = time.perf_counter()
+        if self.recorder is not None and (k + 1) % self._rec_every == 0:
+            self.recorder.record(state, self.metrics.in_los)
+        if k + 1 in self._ends:
+            stop = self._ends[k + 1]
+            kept = SimResult(state, self.metrics.summary(state, self._t0), k + 1, self.timings_s)
+            self.ended.update({w: kept.world(w) for w in stop})
+            still = state.active.copy()
+            still[stop] = False
+            state = state.replace(active=still)
+            self._latched = np.where(still, self._latched, -1)
+        c5 = time.perf_counter()
+        timings = self.timings_s
+        timings["decide"] += c1 - c0
+        timings["saa"] += c2 - c1
+        timings["dynamics"] += c3 - c2
+        timings["metrics"] += c4 - c3
+        timings["record"] += c5 - c4
+        self.state = state
+        self.k = k + 1
+
+    def result(self) -> SimResult:
+        """The run so far as a :class:`~hasim.sim.result.SimResult` (every world)."""
+        return SimResult(
+            self.state, self.metrics.summary(self.state, self._t0), self.k, self.timings_s
+        )
+
+
+def _plan_velocity(state: AircraftState, plan: FlightPlan, params: SimParams) -> FloatArray:
+    """What each aircraft would fly without a conflict (m/s).
+
+    UAS: waypoint guidance at cruise speed. Manned: the velocity of the pilot's
+    commanded heading and pitch at its constant speed.
+    """
+    dyn = params.dynamics
+    target = plan.current_target(state.wp_index)
+    v_uas = waypoint_velocity(
+        state.pos, target, state.speed, dyn.uas_max_climb_mps, dyn.uas_max_descent_mps
+    )
+    v_man = heading_pitch_to_velocity(state.speed, state.psi_cmd, state.theta_cmd)
+    out: FloatArray = np.where((state.kind == UAS)[..., None], v_uas, v_man)
+    return out
