@@ -333,3 +333,13 @@ def test_scn_reads_as_bluesky_does(tmp_path: Path) -> None:
     res = simulate(built.state, built.plan, built.params, built.pilots, np.random.default_rng(0))
     k = list(built.ids).index("AFR7")  # flown level (before: descending at 1500 ft/min)
     assert float(res.final_state.pos[0, k, 2]) == pytest.approx(30000.0 * FT, abs=1e-6)
+    # ALT levels off at its target, as BlueSky does (there at 600 s: EZY1 20000 ft, BAW9
+    # and DLH4 25000 ft; before, EZY1 climbed on past FL200), within |vz| dt / 2
+    for ident, target, rate in (("EZY1", 20000.0, 1500.0), ("BAW9", 25000.0, 1000.0),
+                                ("DLH4", 25000.0, 1500.0)):  # fmt: skip
+        assert ac[ident].level_off_ft == pytest.approx(target)
+        assert ac[ident].destination is not None
+        assert ac[ident].destination.alt_ft == pytest.approx(target)  # the cleared level
+        k = list(built.ids).index(ident)
+        z, vz = res.final_state.pos[0, k, 2], res.final_state.vel[0, k, 2]
+        assert abs(z / FT - target) <= 0.5 * rate / 60.0 + 1e-6 and abs(vz) < 1e-6

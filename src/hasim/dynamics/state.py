@@ -173,16 +173,21 @@ class FlightPlan:
         start: (W, N, 3) start position, m.
         waypoints: (W, N, K, 3) waypoints, m.
         n_waypoints: (W, N) number of valid waypoints (>= 1).
+        level_off_m: (W, N) the altitude a manned aircraft levels off at, m (NaN: none;
+            the step loop's altitude capture, :mod:`hasim.sim.stepper`), or None: no
+            aircraft levels off.
     """
 
     start: FloatArray
     waypoints: FloatArray
     n_waypoints: IntArray
+    level_off_m: FloatArray | None = None
 
     def take_worlds(self, worlds: Sequence[int]) -> FlightPlan:
         """The plans of the worlds ``worlds``, in that order (copies)."""
         idx = np.asarray(worlds, dtype=np.int64)
-        return FlightPlan(self.start[idx], self.waypoints[idx], self.n_waypoints[idx])
+        lo = None if self.level_off_m is None else self.level_off_m[idx]
+        return FlightPlan(self.start[idx], self.waypoints[idx], self.n_waypoints[idx], lo)
 
     def current_target(self, wp_index: IntArray) -> FloatArray:
         """(W, N, 3) position of waypoint ``wp_index`` (clipped to the last valid one)."""

@@ -10,7 +10,9 @@ number (``M0.78``, ``M78``, or a plain number in (0.1, 1), BlueSky's rule), conv
 to true airspeed in the ISA at the CRE altitude (:func:`~hasim.scenarios.traffic.cas_to_tas`).
 Also used: ``ADDWPT acid, lat, lon[, alt, ...]`` (UAS waypoints; for a manned aircraft
 the last one is its destination), ``DEST acid, lat, lon``, ``ALT acid, alt, vspd`` and
-``VS acid, vspd`` (initial vertical rate, when given at the aircraft's creation time).
+``VS acid, vspd`` (initial vertical rate, when given at the aircraft's creation time;
+a manned aircraft with an ``ALT`` target levels off there, ``level_off_ft``, and its
+destination is at that level unless an ``ADDWPT`` gives one).
 Types ``GLHK`` (ICAO designator of the RQ-4 Global Hawk), ``RQ4``, ``RQ4A``, ``RQ4B``
 are UAS; every other type is manned. Every other command is ignored and counted.
 Clipping and exclusion follow the OpenSky importer (:func:`~hasim.scenarios.opensky.
@@ -20,10 +22,11 @@ Export writes, per aircraft, ``CRE`` (lat/lon 1e-8 deg, true heading 1e-6 deg,
 altitude ``FLxxx`` when a whole flight level else ft to 0.001, CAS from the TAS to
 1e-4 kt), ``ADDWPT`` for every UAS waypoint and the manned destination (alt to
 0.001 ft), and ``ALT acid, target, vspd`` (1e-3 ft/min) when the vertical rate is
-not 0, plus a ``# hasim: frame LAT0 LON0 box WIDTH LENGTH`` comment that the importer
-reads back. Lost: the ``[sim]``, ``[separation]``, ``[saa]`` and ``[dynamics]``
-tables, the pilots and the floor/ceiling (BlueSky has none of them), and aircraft
-types (written as ``A320`` and ``GLHK``).
+not 0 (the target: ``level_off_ft``, else the first waypoint's altitude), plus a
+``# hasim: frame LAT0 LON0 box WIDTH LENGTH`` comment that the importer reads back.
+Lost: the ``[sim]``, ``[separation]``, ``[saa]`` and ``[dynamics]`` tables, the pilots
+and the floor/ceiling (BlueSky has none of them), and aircraft types (written as
+``A320`` and ``GLHK``).
 """
 
 from __future__ import annotations
@@ -97,8 +100,7 @@ class _Ac:
     dest: tuple[float, float] | None = None
     vz: float | None = None
     vs_stored: float | None = None  # a VS command: the rate of the next ALT (BlueSky)
-    alt_target: float | None = None  # an ALT command's target, m (hasim's level-0 pilot
-    # holds its pitch, paper III-A, so it does not level off there; docs/traffic.md)
+    alt_target: float | None = None  # an ALT command's target, m: levels off there
 
 
 @dataclass
@@ -388,6 +390,11 @@ def import_scn(
                 d = ahead[k]
                 entry["destination"] = {"x_nm": d[0] / NM, "y_nm": d[1] / NM, "alt_ft": d[2] / FT}
             entry["pilot"] = pilot
+            target = a.alt_target
+            if target is not None and (target - alt[k]) * vz[k] > 0:  # ALT: level off there
+                entry["level_off_ft"] = float(m_to_ft(target))
+                if not pts:  # the plan's destination at the cleared level
+                    entry["destination"]["alt_ft"] = entry["level_off_ft"]
         out.append(entry)
     rep.imported = ids
     note_initial_los(ids, np.column_stack([x, y, alt]), rep)
@@ -472,7 +479,7 @@ def export_scn(cfg: ScenarioConfig, centre_deg: tuple[float, float] | None = Non
         for k in range(len(wps)):
             lines.append(f"{t0}ADDWPT {ac.id},{wlat[k]:.8f},{wlon[k]:.8f},{m_to_ft(wps[k, 2]):.3f}")
         if vz[i] != 0.0:
-            target = float(m_to_ft(wps[0, 2]))
+            target = ac.level_off_ft if ac.level_off_ft is not None else float(m_to_ft(wps[0, 2]))
             if (target - alt_ft) * vz[i] <= 0:
                 target = box.ceiling_ft if vz[i] > 0 else box.floor_ft
             lines.append(f"{t0}ALT {ac.id},{target:.3f},{mps_to_fpm(vz[i]):.3f}")

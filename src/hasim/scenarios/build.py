@@ -129,6 +129,7 @@ class _World:
     kind: Int8Array
     level: Int8Array
     waypoints: list[FloatArray]
+    level_off: FloatArray  # (N,) m, NaN: none
     pilots: list[PilotSpec | None]
     ids: list[str]
     source: str
@@ -222,6 +223,9 @@ def _world(cfg: ScenarioConfig) -> _World:
         kind=kind,
         level=level,
         waypoints=waypoints,
+        level_off=np.array(
+            [np.nan if a.level_off_ft is None else ft_to_m(a.level_off_ft) for a in acs]
+        ),
         pilots=specs,
         ids=[a.id for a in acs],
         source=src,
@@ -241,6 +245,7 @@ def _stack(worlds: Sequence[_World], params: SimParams) -> Built:
     active = np.zeros((w, n), dtype=bool)
     waypoints = np.zeros((w, n, k_max, 3))
     n_wp = np.ones((w, n), dtype=np.int64)
+    level_off = np.full((w, n), np.nan)
     assignment = np.full((w, n), -1, dtype=np.int64)
     specs: dict[PilotSpec, tuple[int, str, int]] = {}  # spec -> (policy index, source, aircraft)
     world_ids: list[tuple[str, ...]] = []
@@ -249,6 +254,7 @@ def _stack(worlds: Sequence[_World], params: SimParams) -> Built:
         pos[wi, :m], vel[wi, :m], speed[wi, :m] = x.pos, x.vel, x.speed
         psi[wi, :m], theta[wi, :m] = x.psi, x.theta
         kind[wi, :m], level[wi, :m], active[wi, :m] = x.kind, x.level, True
+        level_off[wi, :m] = x.level_off
         for j, wp in enumerate(x.waypoints):
             waypoints[wi, j, : len(wp)] = wp
             waypoints[wi, j, len(wp) :] = wp[-1]
@@ -281,7 +287,12 @@ def _stack(worlds: Sequence[_World], params: SimParams) -> Built:
         level=level,
     )
     state.validate()
-    plan = FlightPlan(start=pos.copy(), waypoints=waypoints, n_waypoints=n_wp)
+    plan = FlightPlan(
+        start=pos.copy(),
+        waypoints=waypoints,
+        n_waypoints=n_wp,
+        level_off_m=level_off if np.isfinite(level_off).any() else None,
+    )
     return Built(
         state=state,
         plan=plan,

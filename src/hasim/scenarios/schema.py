@@ -125,6 +125,13 @@ class AircraftConfig(StrictModel):
     )
     vertical_rate_fpm: float = Field(0.0, description="Initial climb (+) or descent (-), ft/min.")
     destination: PointConfig | None = Field(None, description="Manned: where it flies to.")
+    level_off_ft: float | None = Field(
+        None,
+        description=(
+            "Manned: climb or descend at vertical_rate_fpm and level off at this altitude, ft "
+            "(an altitude capture, as BlueSky's ALT target; absent: hold the initial pitch)."
+        ),
+    )
     waypoints: list[PointConfig] | None = Field(None, description="UAS: mission waypoints.")
     pilot: str | None = Field(None, description="Manned: pilot policy (default level0).")
     pilot_base_level: int | None = Field(
@@ -209,12 +216,22 @@ class AircraftConfig(StrictModel):
             for name in _PILOT_FIELDS:
                 if getattr(self, name) is not None:
                     raise FieldError(name, "a UAS has no pilot (it flies its plan and the SAA)")
+            if self.level_off_ft is not None:
+                raise FieldError("level_off_ft", "a UAS flies to its waypoints' altitudes")
         assert self.speed_kt is not None
         if abs(fpm_to_mps(self.vertical_rate_fpm)) >= kt_to_mps(self.speed_kt):
             raise FieldError(
                 "vertical_rate_fpm",
                 f"|{self.vertical_rate_fpm}| ft/min is not below the speed {self.speed_kt} kt",
             )
+        if self.level_off_ft is not None:
+            away = (self.level_off_ft - self.alt_ft) * self.vertical_rate_fpm
+            if self.level_off_ft != self.alt_ft and away <= 0:
+                raise FieldError(
+                    "level_off_ft",
+                    f"{self.level_off_ft} ft is not where vertical_rate_fpm "
+                    f"({self.vertical_rate_fpm}) goes from {self.alt_ft} ft",
+                )
         return self
 
     @property
@@ -270,14 +287,18 @@ class ScenarioConfig(StrictModel):
 
     def _check_aircraft(self, where: str, ac: AircraftConfig) -> None:
         box, dyn = self.box, self.dynamics
-        points = [(where, ac.alt_ft)]
+        points = [(f"{where}.alt_ft", ac.alt_ft)]
         if ac.destination is not None:
-            points.append((f"{where}.destination", ac.destination.alt_ft))
-        points += [(f"{where}.waypoints[{k}]", p.alt_ft) for k, p in enumerate(ac.waypoints or [])]
+            points.append((f"{where}.destination.alt_ft", ac.destination.alt_ft))
+        if ac.level_off_ft is not None:
+            points.append((f"{where}.level_off_ft", ac.level_off_ft))
+        points += [
+            (f"{where}.waypoints[{k}].alt_ft", p.alt_ft) for k, p in enumerate(ac.waypoints or [])
+        ]
         for path, alt in points:
             if not box.floor_ft <= alt <= box.ceiling_ft:
                 raise FieldError(
-                    f"{path}.alt_ft",
+                    path,
                     f"{alt} ft is outside the altitude box [{box.floor_ft}, {box.ceiling_ft}] ft",
                 )
         if self.frame is None and (ac.uses_latlon or any(p.uses_latlon for p in ac.targets())):

@@ -45,6 +45,7 @@ from hasim.saa.detection import sense_and_avoid, sense_and_avoid_compiled
 from hasim.saa.envelope import Envelope
 from hasim.saa.guidance import advance_waypoints, waypoint_velocity
 from hasim.saa.registry import resolver_from_params
+from hasim.sim.level_off import LevelOff
 from hasim.sim.metrics import MetricsAccumulator
 from hasim.sim.params import SimParams
 from hasim.sim.recorder import Recorder
@@ -284,6 +285,7 @@ class Stepper:
             recorder.record(state, self.metrics.in_los)
         self._t0 = state.t
         self.k = 0
+        self._level_off = LevelOff.of(state, plan, params)
 
     @property
     def decision_due(self) -> bool:
@@ -300,6 +302,8 @@ class Stepper:
                 state, self.plan, self.pilots, self.prev_action, self.rng,
                 dyn.max_pitch_rad, self.per_world,
             )  # fmt: skip
+        if self._level_off is not None:
+            state = self._level_off.capture(state)
         c1 = time.perf_counter()
         v_plan = _plan_velocity(state, self.plan, params)
         equipped = _equipped(state, params)

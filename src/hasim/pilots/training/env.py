@@ -80,6 +80,9 @@ class Encounters:
         return self.state.n_worlds
 
 
+_PLAN_FIELDS = ("start", "waypoints", "n_waypoints")
+
+
 def _pad(state: AircraftState, plan: FlightPlan, n: int) -> tuple[AircraftState, FlightPlan]:
     """Pad to ``n`` aircraft slots with inactive copies of aircraft 0."""
     extra = n - state.n_aircraft
@@ -120,8 +123,8 @@ def encounter_batch(
         if f != "t"
     }
     state = AircraftState(t=0.0, **cat)
-    plan = FlightPlan(
-        *(np.concatenate([getattr(p1, f), getattr(two.plan, f)]) for f in p1.__dataclass_fields__)
+    plan = FlightPlan(  # (encounters never level off)
+        *(np.concatenate([getattr(p1, f), getattr(two.plan, f)]) for f in _PLAN_FIELDS)
     )
     t_cpa = np.concatenate([one.t_cpa_s.max(axis=1), two.t_cpa_s.max(axis=1)])
     return Encounters(state, plan, t_cpa)

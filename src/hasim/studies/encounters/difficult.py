@@ -128,7 +128,8 @@ def _detected(
         active=state.active[ww], kind=state.kind[ww],
         psi_cmd=nodes.pc.T.copy(), theta_cmd=nodes.tc.T.copy(),
     )  # fmt: skip
-    sub = FlightPlan(plan.start[ww], plan.waypoints[ww], plan.n_waypoints[ww])
+    lo = None if plan.level_off_m is None else plan.level_off_m[ww]
+    sub = FlightPlan(plan.start[ww], plan.waypoints[ww], plan.n_waypoints[ww], lo)
     out: BoolArray = (observe(st, sub, obs, method="dense").status == 1).T
     return out
 
