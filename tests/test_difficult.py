@@ -201,7 +201,7 @@ def _los_now(s: AircraftState) -> np.ndarray:
 
 
 def _take(s: AircraftState, i: np.ndarray) -> AircraftState:
-    return AircraftState(s.t, *(getattr(s, f.name)[i] for f in dataclasses.fields(s)[1:]))
+    return s.take_worlds(i)
 
 
 def brute_force(
@@ -246,6 +246,7 @@ def brute_force(
         *(
             np.concatenate([getattr(at[i], f.name) for i in worlds])[reps]
             for f in dataclasses.fields(state)[1:]
+            if f.name != "alert"  # (no DAA alerting here)
         ),
     )
     horizon = (t_end - t_det[worlds])[reps]
@@ -415,6 +416,7 @@ def _near_conflict_nodes(n: int, seed: int) -> AircraftState:
                 np.where(m.reshape(-1, *[1] * (getattr(s, f.name).ndim - 1)), getattr(s, f.name),
                          getattr(snap, f.name))
                 for f in dataclasses.fields(s)[1:]
+                if f.name != "alert"
             ),
         )  # fmt: skip
     return snap

@@ -502,7 +502,7 @@ def test_vectorised_over_worlds_equals_one_world_at_a_time() -> None:
         pol = rules()
         one = Logged(DynamicLevelK(1, pol, PARAMS, "belief"))
         s = e.state
-        st = s.replace(**{f: getattr(s, f)[w : w + 1] for f in s.__dataclass_fields__ if f != "t"})
+        st = s.world(w)
         pl = FlightPlan(
             e.plan.start[w : w + 1], e.plan.waypoints[w : w + 1], e.plan.n_waypoints[w : w + 1]
         )

@@ -134,8 +134,7 @@ def test_corrupt_files_are_refused(tmp_path: Path) -> None:
 
 
 def _world(state: AircraftState, plan: FlightPlan, w: int) -> tuple[AircraftState, FlightPlan]:
-    fields = {f: getattr(state, f)[w : w + 1] for f in state.__dataclass_fields__ if f != "t"}
-    sub = AircraftState(t=state.t, **fields)
+    sub = state.world(w)
     p = FlightPlan(plan.start[w : w + 1], plan.waypoints[w : w + 1], plan.n_waypoints[w : w + 1])
     return sub, p
 

@@ -4,6 +4,7 @@
   --centre-lon LON] [--box-width-km 600 --box-length-km 300] [--max-age-s 60]``
 * ``hasim import scn FILE.scn --out S.toml [--centre-lat --centre-lon] [--box-width-km
   --box-length-km] [--until-s T]``
+* ``hasim import daa FILE.daa --out S.toml [--name N]`` (DAIDALUS encounters; docs/daa.md)
 * ``hasim import synthetic --out S.toml [--seed N] [--n-manned N [--scale-box]]
   [--params AIRSPACE.toml]``
 * ``hasim export-scn S.toml --out FILE.scn [--centre-lat --centre-lon]``
@@ -35,7 +36,10 @@ _MAX_UNIX_S = 4102444800.0  # 2100-01-01
 
 import_app = typer.Typer(
     name="import",
-    help="Import traffic into a scenario TOML: OpenSky state vectors, BlueSky .scn, synthetic.",
+    help=(
+        "Import traffic into a scenario TOML: OpenSky state vectors, BlueSky .scn, "
+        "DAIDALUS .daa, synthetic."
+    ),
     no_args_is_help=True,
 )
 
@@ -177,6 +181,23 @@ def scn_command(
         pilot=pilot,
         name=name,
     )
+    _finish(cfg, out, rep.summary_lines(), report, rep.as_dict())
+
+
+@import_app.command("daa")
+def daa_command(
+    file: Annotated[Path, typer.Argument(help="DAIDALUS encounter file (.daa, lat/lon).")],
+    out: _Out,
+    name: _Name = None,
+    report: _Report = None,
+    force: _Force = False,
+) -> None:
+    """Import a DAIDALUS .daa encounter: the first aircraft is the UAS ownship (DO-365B
+    alerting), every aircraft flies its recorded track (docs/daa.md)."""
+    from hasim.scenarios.daa_file import import_daa
+
+    _check_out(out, force)
+    cfg, rep = import_daa(file, name=name)
     _finish(cfg, out, rep.summary_lines(), report, rep.as_dict())
 
 

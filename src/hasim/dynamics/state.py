@@ -16,11 +16,14 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hasim.types import BoolArray, FloatArray, Int8Array, IntArray
+
+if TYPE_CHECKING:
+    from hasim.dynamics.tracks import RecordedTracks
 
 __all__ = [
     "MANNED",
@@ -83,6 +86,9 @@ class AircraftState:
         active: (W, N) False for padding, aircraft that left the box, and finished ones.
         wp_index: (W, N) index of the next waypoint of the flight plan.
         level: (W, N) pilot level (0, 1, 2) of manned aircraft; -1 for UAS.
+        alert: (W, N) DO-365 alert level of each DAA ownship (the most severe over its
+            intruders; -1 for the other aircraft), or None: no DAA alerting in the run
+            (:mod:`hasim.saa.daa`).
     """
 
     t: float
@@ -98,6 +104,7 @@ class AircraftState:
     active: BoolArray
     wp_index: IntArray
     level: Int8Array
+    alert: Int8Array | None = None
 
     @property
     def n_worlds(self) -> int:
@@ -121,7 +128,7 @@ class AircraftState:
             **{
                 f.name: getattr(self, f.name)[idx]
                 for f in dataclasses.fields(self)
-                if f.name != "t"
+                if f.name != "t" and getattr(self, f.name) is not None
             },
         )
 
@@ -132,7 +139,7 @@ class AircraftState:
             **{
                 f.name: getattr(self, f.name)[w : w + 1].copy()
                 for f in dataclasses.fields(self)
-                if f.name != "t"
+                if f.name != "t" and getattr(self, f.name) is not None
             },
         )
 
@@ -153,6 +160,8 @@ class AircraftState:
             "wp_index": (w, n),
             "level": (w, n),
         }
+        if self.alert is not None:
+            shapes["alert"] = (w, n)
         for name, shape in shapes.items():
             arr = getattr(self, name)
             if arr.shape != shape:
@@ -176,18 +185,22 @@ class FlightPlan:
         level_off_m: (W, N) the altitude a manned aircraft levels off at, m (NaN: none;
             the step loop's altitude capture, :mod:`hasim.sim.stepper`), or None: no
             aircraft levels off.
+        tracks: the recorded tracks flown open loop (:mod:`hasim.dynamics.tracks`), or
+            None: no aircraft flies one.
     """
 
     start: FloatArray
     waypoints: FloatArray
     n_waypoints: IntArray
     level_off_m: FloatArray | None = None
+    tracks: RecordedTracks | None = None
 
     def take_worlds(self, worlds: Sequence[int]) -> FlightPlan:
         """The plans of the worlds ``worlds``, in that order (copies)."""
         idx = np.asarray(worlds, dtype=np.int64)
         lo = None if self.level_off_m is None else self.level_off_m[idx]
-        return FlightPlan(self.start[idx], self.waypoints[idx], self.n_waypoints[idx], lo)
+        tr = None if self.tracks is None else self.tracks.take_worlds(idx)
+        return FlightPlan(self.start[idx], self.waypoints[idx], self.n_waypoints[idx], lo, tr)
 
     def current_target(self, wp_index: IntArray) -> FloatArray:
         """(W, N, 3) position of waypoint ``wp_index`` (clipped to the last valid one)."""

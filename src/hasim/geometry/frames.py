@@ -28,12 +28,13 @@ import math
 import numpy as np
 
 from hasim.types import FloatArray
-from hasim.units import NM
+from hasim.units import NM, deg_to_rad
 
 __all__ = [
     "DAIDALUS_EARTH_RADIUS_M",
     "EARTH_MEAN_RADIUS_M",
     "great_circle_destination",
+    "grid_heading_from_true",
     "latlon_to_local",
     "latlon_to_tangent_orthographic",
     "local_to_latlon",
@@ -170,3 +171,25 @@ def great_circle_destination(
     lon2 = np.mod(lon2 + 180.0, 360.0) - 180.0
     lon2 = np.where(lon2 <= -180.0, lon2 + 360.0, lon2)
     return np.rad2deg(lat2), lon2
+
+
+def grid_heading_from_true(
+    lat_deg: FloatArray,
+    lon_deg: FloatArray,
+    true_deg: FloatArray,
+    lat0_deg: float,
+    lon0_deg: float,
+    step_m: float = 50.0,
+) -> FloatArray:
+    """Grid heading (rad, (-pi, pi]) in the local frame of a true track at lat/lon.
+
+    Central difference along the great circle of the track (+-``step_m``),
+    projected with :func:`~hasim.geometry.frames.latlon_to_local`.
+    """
+    b = deg_to_rad(np.asarray(true_deg, dtype=np.float64))
+    la1, lo1 = great_circle_destination(lat_deg, lon_deg, b, step_m)
+    la0, lo0 = great_circle_destination(lat_deg, lon_deg, b, -step_m)
+    x1, y1 = latlon_to_local(la1, lo1, lat0_deg, lon0_deg)
+    x0, y0 = latlon_to_local(la0, lo0, lat0_deg, lon0_deg)
+    out: FloatArray = np.arctan2(x1 - x0, y1 - y0)
+    return out

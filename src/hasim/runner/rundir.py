@@ -2,7 +2,9 @@
 
 :func:`run_scenario` writes ``DIR/config.toml`` (the resolved config, every default filled),
 ``DIR/summary.json`` (the run's summary with the scenario name, seed and hasim
-version) and ``DIR/trajectories.parquet``. Everything is validated before anything
+version) and ``DIR/trajectories.parquet``; a scenario with ``[daa]`` also writes
+``DIR/daa.parquet`` (the DO-365 alerting table, :mod:`hasim.runner.daa_out`) and a
+``daa`` block in the summary. Everything is validated before anything
 is written; the files are produced in a temporary sibling directory and moved into
 place only when the run has finished (:func:`hasim.io.atomic.atomic_dir`), so a
 failed run leaves nothing behind.
@@ -26,6 +28,7 @@ from hasim.scenarios.tomlw import resolved_config_toml
 
 __all__ = [
     "CONFIG_FILE",
+    "DAA_FILE",
     "SUMMARY_FILE",
     "TRAJECTORIES_FILE",
     "check_out_dir",
@@ -36,6 +39,7 @@ __all__ = [
 CONFIG_FILE = "config.toml"
 SUMMARY_FILE = "summary.json"
 TRAJECTORIES_FILE = "trajectories.parquet"
+DAA_FILE = "daa.parquet"
 
 
 def summary_json(summary: dict[str, Any]) -> str:
@@ -122,8 +126,9 @@ def run_scenario(
     try:
         with atomic_dir(out, overwrite=force) as tmp:
             (tmp / CONFIG_FILE).write_text(resolved_config_toml(cfg), encoding="utf-8")
+            daa = built.params.daa is not None
             recorder = ParquetRecorder(
-                tmp / TRAJECTORIES_FILE, built.ids, every_s, frame_deg=built.frame_deg
+                tmp / TRAJECTORIES_FILE, built.ids, every_s, frame_deg=built.frame_deg, alert=daa
             )
             try:
                 result = simulate(
@@ -145,6 +150,11 @@ def run_scenario(
                 "hasim_version": __version__,
                 **result.summary(built.ids),
             }
+            if result.daa is not None:
+                from hasim.runner.daa_out import daa_summary, write_daa_table
+
+                summary["daa"] = daa_summary(result.daa, built.ids)
+                write_daa_table(result.daa, built.ids, tmp / DAA_FILE)
             (tmp / SUMMARY_FILE).write_text(summary_json(summary), encoding="utf-8")
     except (FileExistsError, NotADirectoryError, PermissionError) as exc:
         raise UserError(f"--out {out}: {exc.strerror or exc}") from None

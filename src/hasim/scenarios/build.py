@@ -40,8 +40,10 @@ from hasim.kernels import auto_kernels
 from hasim.pilots.base import PilotPolicy, PilotSet
 from hasim.pilots.registry import PilotSpec
 from hasim.saa.base import SaaParams
+from hasim.saa.daa import DaaParams
 from hasim.scenarios.loader import ScenarioError
-from hasim.scenarios.schema import PointConfig, ScenarioConfig
+from hasim.scenarios.schema import DaaConfig, PointConfig, ScenarioConfig
+from hasim.scenarios.tracks import recorded_tracks, track_si
 from hasim.sim.params import BoxParams, SimParams
 from hasim.types import FloatArray, Int8Array
 from hasim.units import deg_to_rad, fpm_to_mps, ft_to_m, kt_to_mps, nm_to_m
@@ -114,6 +116,16 @@ def sim_params(cfg: ScenarioConfig) -> SimParams:
         box=BoxParams(x_min_m=-hx, x_max_m=hx, y_min_m=-hy, y_max_m=hy),
         uas_capture_radius_m=nm_to_m(dyn.uas_capture_radius_nm),
         record_every_s=cfg.sim.record_every_s,
+        daa=None if cfg.daa is None else _daa_params(cfg.daa),
+    )
+
+
+def _daa_params(daa: DaaConfig) -> DaaParams:
+    """``[daa]`` in SI (:class:`hasim.saa.daa.DaaParams`)."""
+    from hasim.saa.daa import ALERTING_PRESETS
+
+    return DaaParams(
+        ALERTING_PRESETS[daa.alerting], daa.alerting, daa.projection, nm_to_m(daa.log_range_nm)
     )
 
 
@@ -130,6 +142,7 @@ class _World:
     level: Int8Array
     waypoints: list[FloatArray]
     level_off: FloatArray  # (N,) m, NaN: none
+    tracks: list[FloatArray | None]  # per aircraft: its track's rows in SI (track_si)
     pilots: list[PilotSpec | None]
     ids: list[str]
     source: str
@@ -202,6 +215,13 @@ def _world(cfg: ScenarioConfig) -> _World:
         speed[i] = kt_to_mps(ac.speed_kt)
         theta[i] = math.asin(fpm_to_mps(ac.vertical_rate_fpm) / speed[i])
     vel = heading_pitch_to_velocity(speed, psi, theta)
+    tracks = [None if a.track is None else track_si(a.track) for a in acs]
+    if any(t is not None for t in tracks):
+        assert cfg.frame is not None  # a track's start is lat/lon: the schema asks a frame
+        for i, si in enumerate(tracks):
+            if si is not None:  # the track's first row is the start
+                vel[i] = recorded_tracks([[si]], 1, _frame_of(cfg)).vel[0, 0, 0]
+                speed[i] = float(np.linalg.norm(vel[i]))
     kind = np.array([UAS if a.kind == "uas" else MANNED for a in acs], dtype=np.int8)
     is_uas = kind == UAS
     _, psi_v, theta_v = velocity_to_heading_pitch(vel)
@@ -226,13 +246,16 @@ def _world(cfg: ScenarioConfig) -> _World:
         level_off=np.array(
             [np.nan if a.level_off_ft is None else ft_to_m(a.level_off_ft) for a in acs]
         ),
+        tracks=tracks,
         pilots=specs,
         ids=[a.id for a in acs],
         source=src,
     )
 
 
-def _stack(worlds: Sequence[_World], params: SimParams) -> Built:
+def _stack(
+    worlds: Sequence[_World], params: SimParams, frame_deg: tuple[float, float] | None = None
+) -> Built:
     """Stack worlds into (W, N) arrays, padding short worlds with inactive slots."""
     w = len(worlds)
     n = max(len(x.ids) for x in worlds)
@@ -287,11 +310,16 @@ def _stack(worlds: Sequence[_World], params: SimParams) -> Built:
         level=level,
     )
     state.validate()
+    tracks = None
+    if frame_deg is not None and any(t is not None for x in worlds for t in x.tracks):
+        rows = [[*x.tracks, *([None] * (n - len(x.tracks)))] for x in worlds]
+        tracks = recorded_tracks(rows, n, frame_deg)
     plan = FlightPlan(
         start=pos.copy(),
         waypoints=waypoints,
         n_waypoints=n_wp,
         level_off_m=level_off if np.isfinite(level_off).any() else None,
+        tracks=tracks,
     )
     return Built(
         state=state,
@@ -310,11 +338,18 @@ def build_scenario(cfg: ScenarioConfig) -> Built:
         ScenarioError: a problem only visible after projecting lat/lon (start
             outside the box, no heading and the target straight above the start).
     """
-    return dataclasses.replace(_stack([_world(cfg)], sim_params(cfg)), frame_deg=_frame(cfg))
+    frame = _frame(cfg)
+    return dataclasses.replace(_stack([_world(cfg)], sim_params(cfg), frame), frame_deg=frame)
 
 
 def _frame(cfg: ScenarioConfig) -> tuple[float, float] | None:
     return None if cfg.frame is None else (cfg.frame.lat0_deg, cfg.frame.lon0_deg)
+
+
+def _frame_of(cfg: ScenarioConfig) -> tuple[float, float]:
+    frame = _frame(cfg)
+    assert frame is not None
+    return frame
 
 
 def build_batch(cfgs: Sequence[ScenarioConfig], *, own_durations: bool = False) -> Built:
@@ -349,4 +384,7 @@ def build_batch(cfgs: Sequence[ScenarioConfig], *, own_durations: bool = False) 
             )
     frames = {_frame(cfg) for cfg in cfgs}
     frame = frames.pop() if len(frames) == 1 else None
-    return dataclasses.replace(_stack([_world(cfg) for cfg in cfgs], params), frame_deg=frame)
+    if frame is None and any(a.track is not None for cfg in cfgs for a in cfg.aircraft):
+        raise ScenarioError("batch", "", "worlds with recorded tracks must share one [frame]")
+    worlds = [_world(cfg) for cfg in cfgs]
+    return dataclasses.replace(_stack(worlds, params, frame), frame_deg=frame)

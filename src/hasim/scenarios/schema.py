@@ -24,6 +24,7 @@ from hasim.scenarios.fields import (
 )
 from hasim.scenarios.sections import (
     BoxConfig,
+    DaaConfig,
     DynamicsConfig,
     FrameConfig,
     SaaConfig,
@@ -31,12 +32,14 @@ from hasim.scenarios.sections import (
     SimConfig,
     StrictModel,
 )
+from hasim.scenarios.tracks import check_track
 from hasim.units import NM, deg_to_rad, fpm_to_mps, kt_to_mps, rad_to_deg
 
 __all__ = [
     "UAS_DEFAULT_SPEED_KT",
     "AircraftConfig",
     "BoxConfig",
+    "DaaConfig",
     "DynamicsConfig",
     "FrameConfig",
     "PointConfig",
@@ -133,6 +136,13 @@ class AircraftConfig(StrictModel):
         ),
     )
     waypoints: list[PointConfig] | None = Field(None, description="UAS: mission waypoints.")
+    track: list[list[float]] | None = Field(
+        None,
+        description=(
+            "A recorded track flown open loop: rows [t_s, lat_deg, lon_deg, alt_ft, "
+            "v_east_kt, v_north_kt, v_up_fpm] from t_s = 0 (hasim.scenarios.tracks)."
+        ),
+    )
     pilot: str | None = Field(None, description="Manned: pilot policy (default level0).")
     pilot_base_level: int | None = Field(
         None, description="Dynamic pilot: level flown without a conflict, 1 or 2 (default 1)."
@@ -185,12 +195,15 @@ class AircraftConfig(StrictModel):
     @model_validator(mode="after")
     def _consistent(self) -> AircraftConfig:
         _check_pair(self, ("x_nm", "y_nm"), ("lat_deg", "lon_deg"))
+        if self.track is not None:
+            self._check_track()
+        tracked = self.track is not None
         if self.kind == "manned":
             if self.waypoints is not None:
                 raise FieldError(
                     "waypoints", "manned aircraft fly to one destination, not waypoints"
                 )
-            if self.destination is None:
+            if self.destination is None and not tracked:
                 raise FieldError(
                     "destination",
                     "missing: a manned aircraft needs destination {x_nm, y_nm, alt_ft}",
@@ -211,7 +224,7 @@ class AircraftConfig(StrictModel):
         else:
             if self.destination is not None:
                 raise FieldError("destination", "a UAS flies waypoints = [...], not a destination")
-            if not self.waypoints:
+            if not self.waypoints and not tracked:
                 raise FieldError("waypoints", "missing: a UAS needs at least one waypoint")
             for name in _PILOT_FIELDS:
                 if getattr(self, name) is not None:
@@ -219,6 +232,8 @@ class AircraftConfig(StrictModel):
             if self.level_off_ft is not None:
                 raise FieldError("level_off_ft", "a UAS flies to its waypoints' altitudes")
         assert self.speed_kt is not None
+        if tracked:
+            return self  # open loop: the track is the aircraft's whole motion
         if abs(fpm_to_mps(self.vertical_rate_fpm)) >= kt_to_mps(self.speed_kt):
             raise FieldError(
                 "vertical_rate_fpm",
@@ -234,15 +249,38 @@ class AircraftConfig(StrictModel):
                 )
         return self
 
+    def _check_track(self) -> None:
+        assert self.track is not None
+        problem = check_track(self.track)
+        if problem is not None:
+            raise FieldError("track", problem)
+        _, lat, lon, alt = self.track[0][:4]
+        if (
+            self.lat_deg is None
+            or self.lon_deg is None
+            or abs(self.lat_deg - lat) > 1e-9
+            or abs(self.lon_deg - lon) > 1e-9
+            or abs(self.alt_ft - alt) > 1e-6
+        ):
+            raise FieldError(
+                "track", "row 0 must be the start: lat_deg, lon_deg and alt_ft of the entry"
+            )
+        if self.level_off_ft is not None:
+            raise FieldError("level_off_ft", "a recorded track is flown as recorded")
+
     @property
     def uses_latlon(self) -> bool:
         """True when the start is given as lat/lon."""
         return self.lat_deg is not None
 
     def targets(self) -> list[PointConfig]:
-        """The plan: ``[destination]`` for manned aircraft, the waypoints for UAS."""
+        """The plan: ``[destination]`` for manned aircraft, the waypoints for UAS; a
+        track's last row when a tracked aircraft gives neither."""
         if self.destination is not None:
             return [self.destination]
+        if not self.waypoints and self.track is not None:
+            _, lat, lon, alt = self.track[-1][:4]
+            return [PointConfig(lat_deg=lat, lon_deg=lon, alt_ft=alt)]
         return list(self.waypoints or [])
 
 
@@ -268,6 +306,7 @@ class ScenarioConfig(StrictModel):
     dynamics: DynamicsConfig = Field(default_factory=DynamicsConfig, description="Dynamics.")
     box: BoxConfig = Field(default_factory=BoxConfig, description="Airspace box.")
     frame: FrameConfig | None = Field(None, description="Origin for lat/lon positions.")
+    daa: DaaConfig | None = Field(None, description="DO-365 DAA alerting of the UAS.")
     aircraft: list[AircraftConfig] = Field(
         min_length=1, max_length=L.MAX_AIRCRAFT, description="The aircraft."
     )
@@ -321,6 +360,8 @@ class ScenarioConfig(StrictModel):
                         "missing: the first target is straight above or below the start",
                     )
         assert ac.speed_kt is not None
+        if ac.track is not None:
+            return  # open loop: no envelope (the track may be any aircraft's)
         lo, hi = (
             (dyn.manned_min_speed_kt, dyn.manned_max_speed_kt)
             if ac.kind == "manned"

@@ -27,7 +27,10 @@ from typing import Any
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from hasim.geometry.frames import great_circle_destination, latlon_to_local, local_to_latlon
+from hasim.geometry.frames import (
+    grid_heading_from_true,
+    local_to_latlon,
+)
 from hasim.geometry.pruning import pairs_within
 from hasim.scenarios.airspace_config import AirspaceParams
 from hasim.scenarios.loader import parse_scenario
@@ -185,28 +188,6 @@ def true_heading_from_grid(
     )
     b = np.arctan2(np.sum(chord * east, axis=-1), np.sum(chord * north, axis=-1))
     out: FloatArray = np.mod(np.rad2deg(b), 360.0)
-    return out
-
-
-def grid_heading_from_true(
-    lat_deg: FloatArray,
-    lon_deg: FloatArray,
-    true_deg: FloatArray,
-    lat0_deg: float,
-    lon0_deg: float,
-    step_m: float = 50.0,
-) -> FloatArray:
-    """Grid heading (rad, (-pi, pi]) in the local frame of a true track at lat/lon.
-
-    Central difference along the great circle of the track (+-``step_m``),
-    projected with :func:`~hasim.geometry.frames.latlon_to_local`.
-    """
-    b = deg_to_rad(np.asarray(true_deg, dtype=np.float64))
-    la1, lo1 = great_circle_destination(lat_deg, lon_deg, b, step_m)
-    la0, lo0 = great_circle_destination(lat_deg, lon_deg, b, -step_m)
-    x1, y1 = latlon_to_local(la1, lo1, lat0_deg, lon0_deg)
-    x0, y0 = latlon_to_local(la0, lo0, lat0_deg, lon0_deg)
-    out: FloatArray = np.arctan2(x1 - x0, y1 - y0)
     return out
 
 

@@ -8,6 +8,7 @@ from typing import Literal
 
 from hasim.dynamics.params import DynamicsParams
 from hasim.saa.base import SaaParams
+from hasim.saa.daa import DaaParams
 from hasim.units import FT, NM
 
 __all__ = ["BoxParams", "SimParams"]
@@ -59,6 +60,7 @@ class SimParams:
             :mod:`hasim.sim.metrics_kernel`, :mod:`hasim.dynamics.dynamics_kernel`;
             needs the ``kernels`` extra). Both give the same results
             (docs/benchmarks.md, "Kernels").
+        daa: DO-365 alerting of the UAS (``[daa]``, :mod:`hasim.saa.daa`), or None: off.
     """
 
     duration_s: float = 600.0
@@ -76,6 +78,7 @@ class SimParams:
     record_every_s: float | None = None
     dense_pair_limit: int = DENSE_PAIR_LIMIT
     kernels: Literal["numpy", "compiled"] = "numpy"
+    daa: DaaParams | None = None
 
     def __post_init__(self) -> None:
         if not (self.duration_s > 0 and self.dt_s > 0):

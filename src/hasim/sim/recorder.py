@@ -83,6 +83,8 @@ class ParquetRecorder:
         rows_per_group: rows buffered before a row group is flushed.
         frame_deg: the scenario's ``[frame]`` origin (lat0, lon0), deg: adds the
             :data:`GEO_FIELDS` columns (None: the :data:`SCHEMA` columns only).
+        alert: add the ``alert_level`` column (int8, after ``in_los``): each DAA
+            ownship's DO-365 alert level, -1 for the other aircraft (a run with ``[daa]``).
     """
 
     def __init__(
@@ -92,14 +94,18 @@ class ParquetRecorder:
         every_s: float,
         rows_per_group: int = 200_000,
         frame_deg: tuple[float, float] | None = None,
+        alert: bool = False,
     ) -> None:
         self.path = Path(path)
         self.frame_deg = frame_deg
-        self.schema = (
-            SCHEMA
-            if frame_deg is None
-            else GEO_SCHEMA.with_metadata({FRAME_KEY: json.dumps(list(frame_deg))})
-        )
+        self.alert = alert
+        fields = [*SCHEMA, *([pa.field("alert_level", pa.int8())] if alert else [])]
+        if frame_deg is None:
+            self.schema = pa.schema(fields)
+        else:
+            geo = [pa.field(n, t) for n, t in GEO_FIELDS]
+            meta = {FRAME_KEY: json.dumps(list(frame_deg))}
+            self.schema = pa.schema([*fields, *geo]).with_metadata(meta)
         self.ids = np.asarray(list(ids), dtype=object)
         self.every_s = float(every_s)
         self.rows_per_group = rows_per_group
@@ -129,6 +135,9 @@ class ParquetRecorder:
             state.active.reshape(flat),
             in_los.reshape(flat),
         ]
+        if self.alert:
+            a = state.alert
+            cols.append(np.full(flat, -1, np.int8) if a is None else a.reshape(flat))
         if self.frame_deg is not None:
             lat, lon = local_to_latlon(cols[5], cols[6], *self.frame_deg)
             cols += [np.asarray(lat, float), np.asarray(lon, float), m_to_ft(cols[7])]

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hasim.dynamics.state import AircraftState
 from hasim.sim.metrics import MetricsSummary
 from hasim.sim.summary import summarize
+
+if TYPE_CHECKING:
+    from hasim.saa.daa import DaaMonitor
 
 __all__ = ["SimResult"]
 
@@ -22,12 +25,14 @@ class SimResult:
         metrics: accumulated metrics (arrays over worlds).
         n_steps: steps simulated.
         timings_s: wall time spent per phase (for benchmarks; not part of the result).
+        daa: the DO-365 alerting outcome (:class:`hasim.saa.daa.DaaMonitor`), or None.
     """
 
     final_state: AircraftState
     metrics: MetricsSummary
     n_steps: int
     timings_s: dict[str, float] = field(default_factory=dict, compare=False)
+    daa: DaaMonitor | None = field(default=None, compare=False)
 
     def summary(self, ids: Sequence[str], world: int = 0) -> dict[str, Any]:
         """JSON-ready summary of one world (see :func:`hasim.sim.summary.summarize`)."""
@@ -35,6 +40,9 @@ class SimResult:
 
     def world(self, w: int) -> SimResult:
         """World ``w`` alone (W = 1), as a run of that world by itself would return it."""
+        if self.daa is not None and self.final_state.n_worlds > 1:
+            raise ValueError("a run with DAA alerting is one world (run it by itself)")
         return SimResult(
-            self.final_state.world(w), self.metrics.world(w), self.n_steps, self.timings_s
-        )
+            self.final_state.world(w), self.metrics.world(w), self.n_steps, self.timings_s,
+            self.daa,
+        )  # fmt: skip

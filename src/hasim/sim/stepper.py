@@ -36,11 +36,13 @@ from hasim.dynamics.state import (
     heading_pitch_to_velocity,
     velocity_to_heading_pitch,
 )
+from hasim.dynamics.tracks import TrackPlayer
 from hasim.geometry.pruning import candidate_pairs
 from hasim.pilots.actions import STRAIGHT, apply_actions
 from hasim.pilots.base import DecisionContext, PilotSet
 from hasim.pilots.dynamic import with_current_levels
 from hasim.saa.base import Resolver
+from hasim.saa.daa import DaaMonitor
 from hasim.saa.detection import sense_and_avoid, sense_and_avoid_compiled
 from hasim.saa.envelope import Envelope
 from hasim.saa.guidance import advance_waypoints, waypoint_velocity
@@ -279,6 +281,17 @@ class Stepper:
         self._uas = state.kind == UAS
         self._manned = state.kind == MANNED
         self._rec_every = max(1, round(recorder.every_s / params.dt_s)) if recorder else 0
+        tracks = plan.tracks
+        self._tracks = TrackPlayer(tracks) if tracks is not None and tracks.tracked.any() else None
+        self._tracked = np.zeros_like(state.active) if tracks is None else tracks.tracked
+        if self._tracks is not None:
+            state = self._tracks.apply(state)
+        self.daa = (
+            None if params.daa is None else DaaMonitor(state, params.daa, params.dt_s, self._tracks)
+        )
+        if self.daa is not None:
+            state = self.daa.update(state)
+        self.state = state
         phases = ("decide", "saa", "dynamics", "metrics", "record")
         self.timings_s: dict[str, float] = dict.fromkeys(phases, 0.0)
         if recorder is not None:
@@ -327,6 +340,8 @@ class Stepper:
         state, clipped = step_dynamics(
             state, params.dt_s, dyn, psi_eff, theta_eff, vel_cmd, compiled=self._compiled
         )
+        if self._tracks is not None:  # recorded tracks are flown open loop
+            state = self._tracks.apply(state)
         uas = self._uas
         wp_index, reached = advance_waypoints(
             state.pos,
@@ -336,11 +351,14 @@ class Stepper:
             self.plan.n_waypoints,
             params.uas_capture_radius_m,
         )
-        uas_done = reached & uas & prev.active
+        uas_done = reached & uas & prev.active & ~self._tracked
         wp_index = np.where(uas & prev.active, wp_index, state.wp_index)
-        gone = _outside_box(state, params) | uas_done | _finished_manned(state, self._finish)
+        finished = _finished_manned(state, self._finish) & ~self._tracked
+        gone = _outside_box(state, params) | uas_done | finished
         state = state.replace(wp_index=wp_index, active=state.active & ~gone)
         self._latched = np.where(state.active, self._latched, -1)
+        if self.daa is not None:
+            state = self.daa.update(state)
         c3 = time.perf_counter()
         self.metrics.update(prev, state, clipped, uas_done, params.dt_s)
         c4 = time.perf_counter()
@@ -367,8 +385,9 @@ class Stepper:
     def result(self) -> SimResult:
         """The run so far as a :class:`~hasim.sim.result.SimResult` (every world)."""
         return SimResult(
-            self.state, self.metrics.summary(self.state, self._t0), self.k, self.timings_s
-        )
+            self.state, self.metrics.summary(self.state, self._t0), self.k, self.timings_s,
+            self.daa,
+        )  # fmt: skip
 
 
 def _plan_velocity(state: AircraftState, plan: FlightPlan, params: SimParams) -> FloatArray:

@@ -120,12 +120,13 @@ def encounter_batch(
     cat = {
         f: np.concatenate([getattr(s1, f), getattr(two.state, f)])
         for f in s1.__dataclass_fields__
-        if f != "t"
+        if f not in ("t", "alert")  # (encounters have no DAA alerting)
     }
     state = AircraftState(t=0.0, **cat)
-    plan = FlightPlan(  # (encounters never level off)
-        *(np.concatenate([getattr(p1, f), getattr(two.plan, f)]) for f in _PLAN_FIELDS)
+    start, waypoints, n_wp = (
+        np.concatenate([getattr(p1, f), getattr(two.plan, f)]) for f in _PLAN_FIELDS
     )
+    plan = FlightPlan(start, waypoints, n_wp)  # (encounters: no level-off, no tracks)
     t_cpa = np.concatenate([one.t_cpa_s.max(axis=1), two.t_cpa_s.max(axis=1)])
     return Encounters(state, plan, t_cpa)
 

@@ -1,0 +1,215 @@
+"""DO-365 DAA alerting in a run: every UAS monitors every other aircraft (docs/daa.md).
+
+When a scenario has a ``[daa]`` table (:class:`DaaParams`), the step loop keeps a
+:class:`DaaMonitor`: at every instant (the start, then after each step) each UAS
+(the DAA ownship) evaluates every other active aircraft with DO-365B alerting
+(:mod:`hasim.saa.alerting`), the state gets each ownship's alert level
+(``AircraftState.alert``: the most severe over its intruders; -1 for the other
+aircraft), and the monitor accumulates per ownship the seconds at each level, the
+first time of each level and the loss of DAA well clear (LoWC: the corrective level's
+volume, DO-365's DWC) with its events, plus, for pairs within ``log_range_m``, one
+row per pair and instant (the DAIDALUS alerting table: ``daa.parquet``).
+
+Geometry: ``projection = "local"`` uses the run's local frame; ``"daidalus"`` uses the
+geodetic states of recorded tracks (:mod:`hasim.dynamics.tracks`) projected as DAIDALUS
+does (orthographic on the plane tangent at the ownship, on a sphere of radius
+``1852 * 60 * 180 / pi`` m, velocities by 10 s of great-circle flight), so that a
+replayed DAIDALUS encounter gives DAIDALUS's numbers; pairs with an aircraft without a
+track fall back to the local frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from hasim.dynamics.state import UAS, AircraftState
+from hasim.dynamics.tracks import TrackPlayer
+from hasim.geometry.frames import (
+    DAIDALUS_EARTH_RADIUS_M,
+    great_circle_destination,
+    latlon_to_tangent_orthographic,
+)
+from hasim.geometry.wellclear import horizontal_miss_distance, tau_mod, wcv, wcv_interval
+from hasim.saa.alerting import (
+    DO_365B_NO_SUM,
+    DWC_NON_COOP,
+    DWC_PHASE_II,
+    AlertHysteresis,
+    AlertingParams,
+    raw_alert_levels,
+)
+from hasim.types import BoolArray, FloatArray, IntArray
+from hasim.units import NM
+
+__all__ = ["ALERTING_PRESETS", "LOG_COLUMNS", "DaaMonitor", "DaaParams"]
+
+ALERTING_PRESETS: dict[str, AlertingParams] = {
+    "DO_365B_no_SUM": DO_365B_NO_SUM,
+    "DO_365B_no_SUM_Phase_II": AlertingParams(alerter=DWC_PHASE_II),
+    "DO_365B_no_SUM_Non_Coop": AlertingParams(alerter=DWC_NON_COOP),
+}
+"""``[daa] alerting`` names: DAIDALUS v2.0.4's DO_365B_no_SUM.conf with its alerters 1-3."""
+
+_VELOCITY_STEP_S = 10.0  # DAIDALUS's ENUProjection: velocities from 10 s of flight
+
+
+@dataclass(frozen=True)
+class DaaParams:
+    """``[daa]``: the alerting of the run's DAA ownships (SI units).
+
+    Attributes:
+        alerting: the alerting parameters.
+        preset: its name (for the outputs).
+        projection: ``"local"`` or ``"daidalus"`` (module doc).
+        log_range_m: pairs within this horizontal range get rows in the DAA table, m.
+    """
+
+    alerting: AlertingParams = field(default_factory=lambda: DO_365B_NO_SUM)
+    preset: str = "DO_365B_no_SUM"
+    projection: Literal["local", "daidalus"] = "local"
+    log_range_m: float = 50.0 * NM
+
+
+LOG_COLUMNS: tuple[str, ...] = (
+    "t_s", "world", "ownship", "intruder", "alert_level", "raw_alert_level",
+    "time_to_volume_1_s", "time_to_volume_2_s", "time_to_volume_3_s", "tau_mod_s", "hmd_m",
+    "horizontal_sep_m", "vertical_sep_m", "tcpa_s", "dcpa_m", "lowc",
+)  # fmt: skip
+"""Columns of the DAA table (slots as indices; the run directory maps them to ids):
+times to each level's volume are inf when none within the look-ahead, ``tau_mod_s``
+NaN where undefined, as DAIDALUS prints them blank."""
+
+
+class DaaMonitor:
+    """The DAA alerting of one run (module doc); :meth:`update` at every instant."""
+
+    def __init__(
+        self, state: AircraftState, params: DaaParams, dt_s: float, player: TrackPlayer | None
+    ) -> None:
+        self.params, self.dt_s, self.player = params, dt_s, player
+        own = state.active & (state.kind == UAS)
+        ww, ii = np.nonzero(own)
+        n = state.n_aircraft
+        jj = np.tile(np.arange(n), ww.size)
+        w, i = np.repeat(ww, n), np.repeat(ii, n)
+        keep = (i != jj) & state.active[w, jj]
+        self.w, self.i, self.j = w[keep], i[keep], jj[keep]
+        self.own = own
+        self.hyst = AlertHysteresis(self.w.size, params.alerting)
+        self.last: IntArray = np.full(self.w.size, -1, np.int64)
+        k = len(params.alerting.alerter.levels)
+        shape = state.active.shape
+        self.seconds_at = np.zeros((*shape, k + 1))
+        self.first_at = np.full((*shape, k), np.nan)
+        self.lowc_s = np.zeros(shape)
+        self.lowc_events = np.zeros(shape, np.int64)
+        self.first_lowc = np.full(shape, np.nan)
+        self._in_lowc = np.zeros(shape, bool)
+        self.rows: list[list[np.ndarray]] = []
+
+    def _relative(self, state: AircraftState) -> tuple[FloatArray, FloatArray]:
+        w, i, j = self.w, self.i, self.j
+        s = state.pos[w, j] - state.pos[w, i]
+        v = state.vel[w, j] - state.vel[w, i]
+        if self.params.projection != "daidalus" or self.player is None:
+            return s, v
+        tracked = self.player.tr.tracked
+        both = tracked[w, i] & tracked[w, j]
+        if not both.any():
+            return s, v
+        geo, venu = self.player.geodetic(state.t)
+        gs, gv = _daidalus_relative(geo[w, i], venu[w, i], geo[w, j], venu[w, j])
+        return np.where(both[:, None], gs, s), np.where(both[:, None], gv, v)
+
+    def update(self, state: AircraftState) -> AircraftState:
+        """The state with each ownship's alert level at ``state.t``; accumulates."""
+        p = self.params.alerting
+        w, i, j = self.w, self.i, self.j
+        act = state.active[w, i] & state.active[w, j]
+        s, v = self._relative(state)
+        raw = np.where(act, raw_alert_levels(s, v, p, self.last), 0)
+        alert = np.where(act, self.hyst.update(raw, state.t), 0)
+        self.last = alert
+        per_ac = np.where(self.own & state.active, 0, -1).astype(np.int64)
+        np.maximum.at(per_ac, (w, i), alert)
+        dwc = p.alerter.levels[min(1, len(p.alerter.levels) - 1)].volume
+        lowc_pair = act & wcv(s, v, dwc)
+        lowc = np.zeros(state.active.shape, bool)
+        lowc[w[lowc_pair], i[lowc_pair]] = True
+        self._accumulate(state.t, per_ac, lowc)
+        self._log(state.t, s, v, act, raw, alert, lowc_pair)
+        return state.replace(alert=per_ac.astype(np.int8))
+
+    def _accumulate(self, t: float, per_ac: IntArray, lowc: BoolArray) -> None:
+        dt = self.dt_s
+        for k in range(self.seconds_at.shape[-1]):
+            self.seconds_at[..., k] += np.where(per_ac == k, dt, 0.0)
+            if k > 0:
+                new = (per_ac >= k) & np.isnan(self.first_at[..., k - 1])
+                self.first_at[..., k - 1] = np.where(new, t, self.first_at[..., k - 1])
+        self.lowc_s += np.where(lowc, dt, 0.0)
+        self.lowc_events += lowc & ~self._in_lowc
+        self.first_lowc = np.where(lowc & np.isnan(self.first_lowc), t, self.first_lowc)
+        self._in_lowc = lowc
+
+    def _log(
+        self, t: float, s: FloatArray, v: FloatArray, act: BoolArray, raw: IntArray,
+        alert: IntArray, lowc: BoolArray,
+    ) -> None:  # fmt: skip
+        p = self.params.alerting
+        hs = np.hypot(s[:, 0], s[:, 1])
+        sel = np.flatnonzero(act & (hs <= self.params.log_range_m))
+        if sel.size == 0:
+            return
+        s, v = s[sel], v[sel]
+        ttv = []
+        for k in range(3):
+            if k < len(p.alerter.levels):
+                t_in, t_out = wcv_interval(s, v, p.alerter.levels[k].volume, p.lookahead_s)
+                ttv.append(np.where(t_in < t_out, t_in, np.inf))
+            else:
+                ttv.append(np.full(sel.size, np.nan))
+        dthr = p.alerter.levels[min(1, len(p.alerter.levels) - 1)].volume.dthr_m
+        tm = tau_mod(s[:, :2], v[:, :2], dthr)
+        vv = np.einsum("ij,ij->i", v[:, :2], v[:, :2])
+        sv = np.einsum("ij,ij->i", s[:, :2], v[:, :2])
+        tcpa = np.maximum(np.where(vv > 0, -sv / np.where(vv > 0, vv, 1.0), 0.0), 0.0)
+        m = s[:, :2] + v[:, :2] * tcpa[:, None]
+        self.rows.append([
+            np.full(sel.size, t), self.w[sel], self.i[sel], self.j[sel], alert[sel], raw[sel],
+            *ttv, np.where(tm < 0, np.nan, tm),
+            horizontal_miss_distance(s[:, :2], v[:, :2], p.lookahead_s), hs[sel],
+            np.abs(s[:, 2]), tcpa, np.hypot(m[:, 0], m[:, 1]), lowc[sel],
+        ])  # fmt: skip
+
+    def table(self) -> dict[str, np.ndarray]:
+        """The DAA rows so far, one array per :data:`LOG_COLUMNS` entry."""
+        if not self.rows:
+            return {c: np.zeros(0) for c in LOG_COLUMNS}
+        cols = [np.concatenate(parts) for parts in zip(*self.rows, strict=True)]
+        return dict(zip(LOG_COLUMNS, cols, strict=True))
+
+
+def _daidalus_relative(
+    geo_o: FloatArray, venu_o: FloatArray, geo_i: FloatArray, venu_i: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Relative position and velocity (intruder minus ownship) in DAIDALUS's frame."""
+    r = DAIDALUS_EARTH_RADIUS_M
+    lat0, lon0 = geo_o[:, 0], geo_o[:, 1]
+
+    def project(geo: FloatArray, venu: FloatArray) -> tuple[FloatArray, FloatArray]:
+        x, y = latlon_to_tangent_orthographic(geo[:, 0], geo[:, 1], lat0, lon0, radius_m=r)
+        bearing = np.arctan2(venu[:, 0], venu[:, 1])
+        dist = np.hypot(venu[:, 0], venu[:, 1]) * _VELOCITY_STEP_S
+        lat2, lon2 = great_circle_destination(geo[:, 0], geo[:, 1], bearing, dist, radius_m=r)
+        x2, y2 = latlon_to_tangent_orthographic(lat2, lon2, lat0, lon0, radius_m=r)
+        pos = np.stack([x, y, geo[:, 2]], -1)
+        vel = np.stack([(x2 - x) / _VELOCITY_STEP_S, (y2 - y) / _VELOCITY_STEP_S, venu[:, 2]], -1)
+        return pos, vel
+
+    po, vo = project(geo_o, venu_o)
+    pi, vi = project(geo_i, venu_i)
+    return pi - po, vi - vo

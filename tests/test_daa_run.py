@@ -1,0 +1,217 @@
+"""DO-365 alerting in runs: ``hasim import daa`` then ``hasim run`` (issue 17 items 3, 5, 6).
+
+H1 through the real CLI: the ownship's ``alert_level`` in trajectories.parquet is
+DAIDALUS's in all 230 seconds, and daa.parquet's times to the three volumes, modified
+tau, HMD, separation, TCPA and DCPA agree with DaidalusqAlerting-no_sum.csv to its
+printed precision (1e-6); the summary's ``daa`` block counts what the CSV shows.
+Recorded tracks are flown exactly (the file's positions at every sample); bad ``.daa``
+files and track rows give one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from hasim.cli.main import main
+from hasim.scenarios import parse_scenario
+from hasim.scenarios.build import build_scenario
+from hasim.scenarios.loader import ScenarioError
+from hasim.sim.engine import simulate
+from hasim.units import FT, NM
+from test_wellclear import csv_column
+
+
+def cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    with pytest.raises(SystemExit) as info:
+        main(args)
+    out, err = capsys.readouterr()
+    return int(info.value.code or 0), out, err
+
+
+@pytest.fixture
+def oracle(shared_dir: Path) -> Path:
+    return shared_dir / "oracles" / "daidalus"
+
+
+@pytest.fixture
+def h1_run(oracle: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Path:
+    scen, run = tmp_path / "h1.toml", tmp_path / "run"
+    assert cli(["import", "daa", str(oracle / "H1.daa"), "--out", str(scen)], capsys)[0] == 0
+    assert cli(["run", str(scen), "--out", str(run)], capsys)[0] == 0
+    return run
+
+
+def column(path: Path, name: str) -> np.ndarray:
+    return pq.read_table(path, columns=[name]).column(name).to_numpy(zero_copy_only=False)
+
+
+def test_h1_alert_level_every_second(oracle: Path, h1_run: Path) -> None:
+    traj = h1_run / "trajectories.parquet"
+    own = column(traj, "id") == "Ownship"
+    alert = column(traj, "alert_level")[own]
+    gold = csv_column(oracle, "Alert Level").astype(np.int64)
+    assert alert.size == 230 and np.array_equal(alert, gold)
+    assert set(column(traj, "alert_level")[~own]) == {-1}  # the intruder is no DAA ownship
+
+
+def test_h1_daa_table_matches_daidalus(oracle: Path, h1_run: Path) -> None:
+    daa = h1_run / "daa.parquet"
+    assert column(daa, "t_s").tolist() == list(range(230))
+    assert set(column(daa, "ownship")) == {"Ownship"} and set(column(daa, "intruder")) == {
+        "Intruder"
+    }
+    pairs = [
+        ("time_to_volume_1_s", "Time to Volume of Alert(1)", 1.0),
+        ("time_to_volume_2_s", "Time to Volume of Alert(2)", 1.0),
+        ("time_to_volume_3_s", "Time to Volume of Alert(3)", 1.0),
+        ("tau_mod_s", "Projected TAUMOD (WCV*)", 1.0),
+        ("hmd_m", "Projected HMD", NM),
+        ("horizontal_sep_m", "Horizontal Separation", NM),
+        ("vertical_sep_m", "Vertical Separation", FT),
+        ("tcpa_s", "Projected TCPA", 1.0),
+        ("dcpa_m", "Projected DCPA", NM),
+    ]
+    for ours_name, gold_name, unit in pairs:
+        ours = column(daa, ours_name) / unit
+        gold = csv_column(oracle, gold_name)
+        assert np.array_equal(np.isinf(ours), np.isinf(gold)), ours_name
+        assert np.array_equal(np.isnan(ours), np.isnan(gold)), ours_name
+        fin = np.isfinite(gold)
+        assert np.abs(ours[fin] - gold[fin]).max() < 1e-6, ours_name
+    assert np.array_equal(
+        column(daa, "lowc"), csv_column(oracle, "Time to Volume of Alert(2)") == 0
+    )
+
+
+def test_h1_summary_counts_the_alerts(h1_run: Path) -> None:
+    summary = json.loads((h1_run / "summary.json").read_text())
+    (own,) = summary["daa"]["ownships"]
+    assert summary["daa"]["alerting"] == "DO_365B_no_SUM" and own["id"] == "Ownship"
+    assert own["seconds_at_level"] == {"0": 136.0, "1": 0.0, "2": 30.0, "3": 64.0}
+    assert own["first_alert_s"] == {"1": 112.0, "2": 112.0, "3": 142.0} and own["max_alert"] == 3
+    assert own["lowc_s"] == 39.0 and own["lowc_events"] == 1 and own["first_lowc_s"] == 165.0
+    assert own["alert_lead_s"] == 53.0  # corrective alert 53 s before losing well clear
+
+
+def test_recorded_tracks_are_flown_exactly(oracle: Path, tmp_path: Path, capsys: Any) -> None:
+    """C1 (a crossing in lat/lon): every aircraft is at its file position at every sample."""
+    from hasim.scenarios.daa_file import import_daa
+
+    cfg, rep = import_daa(oracle / "C1_0_120.daa")
+    assert rep.imported == rep.aircraft_in_source and cfg.daa is not None
+    built = build_scenario(cfg)
+    run = tmp_path / "c1"
+    scen = tmp_path / "c1.toml"
+    assert cli(["import", "daa", str(oracle / "C1_0_120.daa"), "--out", str(scen)], capsys)[0] == 0
+    assert cli(["run", str(scen), "--out", str(run)], capsys)[0] == 0
+    traj = run / "trajectories.parquet"
+    ids, t = column(traj, "id"), column(traj, "t_s")
+    for ac in cfg.aircraft:
+        assert ac.track is not None
+        rows = np.array(ac.track)
+        mine = ids == ac.id
+        assert np.array_equal(t[mine], rows[: mine.sum(), 0])
+        assert np.abs(column(traj, "lat_deg")[mine] - rows[: mine.sum(), 1]).max() < 1e-9
+        assert np.abs(column(traj, "lon_deg")[mine] - rows[: mine.sum(), 2]).max() < 1e-9
+        assert np.abs(column(traj, "alt_ft")[mine] - rows[: mine.sum(), 3]).max() < 1e-6
+    assert len(built.ids) == 2
+
+
+def test_a_track_is_open_loop_among_resolving_traffic() -> None:
+    """A UAS against a recorded-track intruder head-on: without SAA the UAS is alerted
+    (corrective, then warning) and flies on; with SAA it turns away, and is never
+    alerted (its 6.5 nm zone keeps it far from the DAA volume); either way the intruder
+    keeps its track exactly (open loop: no SAA, no envelope)."""
+    track = [[float(t), 0.0, 0.2 - t * 1e-4, 20000.0, -360.0, 0.0, 0.0] for t in range(0, 301, 10)]
+    data: dict[str, Any] = {
+        "name": "tr",
+        "sim": {"duration_s": 300.0},
+        "frame": {"lat0_deg": 0.0, "lon0_deg": 0.0},
+        "daa": {"projection": "local"},
+        "aircraft": [
+            {"id": "U", "kind": "uas", "lat_deg": 0.0, "lon_deg": -0.2, "alt_ft": 20000.0,
+             "speed_kt": 340.0, "waypoints": [{"lat_deg": 0.0, "lon_deg": 0.5, "alt_ft": 20000.0}]},
+            {"id": "T", "kind": "manned", "lat_deg": 0.0, "lon_deg": 0.2, "alt_ft": 20000.0,
+             "speed_kt": 360.0, "track": track},
+        ],
+    }  # fmt: skip
+    out = {}
+    for equipped in ("none", "uas"):
+        data["saa"] = {"equipped": equipped}
+        built = build_scenario(parse_scenario(data))
+        rng = np.random.default_rng(0)
+        res = simulate(built.state, built.plan, built.params, built.pilots, rng)
+        tracks = built.plan.tracks
+        assert tracks is not None and res.daa is not None
+        # t = 300 s is the last sample: the intruder is exactly there
+        assert np.abs(res.final_state.pos[0, 1] - tracks.pos[0, 1, -1]).max() < 1e-9
+        out[equipped] = (res.daa.first_at[0, 0], res.final_state.pos[0, 0])
+    first, pos = out["none"]
+    assert first[1] < first[2] and abs(pos[1]) < 1.0  # corrective then warning; straight on
+    first, pos = out["uas"]
+    assert np.isnan(first).all() and abs(pos[1]) > 1000.0  # resolved sideways, no alert
+
+
+HEAD = "NAME, lat, lon, alt, vx, vy, vz, time\n"
+UNITS = "unitless, [deg], [deg], [ft], [knot], [knot], [fpm], [s]\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("NAME lat lon alt\nunitless [deg] [deg] [ft]\nA 1 2 3\n",
+         "missing column(s) time, vx, vy, vz"),
+        (HEAD + UNITS.replace("[ft]", "[furlong]") + "A,1,2,3,4,5,6,0\n",
+         "column alt: unit [furlong] not supported"),
+        (HEAD + UNITS + "A,1,2,x,4,5,6,0\n", ":3: a value is not a number"),
+        (HEAD + UNITS + "A,1,2,3,4,5,6,0\nA,1,2,3,4,5,6,1\n",
+         "needs an ownship and at least one intruder"),
+        (HEAD.replace("lat, lon, alt", "sx, sy, sz") + UNITS + "A,1,2,3,4,5,6,0\n",
+         "lat/lon only"),
+        (HEAD + UNITS + "A,1,2,3,4,5,6\n", ":3: 7 values for 8 columns"),
+    ],
+)  # fmt: skip
+def test_bad_daa_files_exit_2(
+    text: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src = tmp_path / "bad.daa"
+    src.write_text(text)
+    code, _, err = cli(["import", "daa", str(src), "--out", str(tmp_path / "s.toml")], capsys)
+    assert code == 2 and message in err and err.count("\n") == 1
+    assert not (tmp_path / "s.toml").exists()
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda tr: tr[:1], "needs at least 2 rows"),
+        (lambda tr: [tr[1], tr[0], *tr[2:]], "row 0: t_s must be 0"),
+        (lambda tr: [tr[0], [0.0, *tr[1][1:]], *tr[2:]], "row 1: t_s 0 is not after"),
+        (lambda tr: [[*tr[0][:1], 0.5, *tr[0][2:]], *tr[1:]], "row 0 must be the start"),
+        (lambda tr: [tr[0], [*tr[1][:6]], *tr[2:]], "row 1: 6 values, need 7"),
+    ],
+)
+def test_bad_track_rows_are_named(oracle: Path, edit: Any, message: str) -> None:
+    from hasim.scenarios.daa_file import import_daa
+
+    cfg, _ = import_daa(oracle / "H1.daa")
+    data = cfg.model_dump(mode="json", exclude_none=True)
+    data["aircraft"][1]["track"] = edit(data["aircraft"][1]["track"])
+    with pytest.raises(ScenarioError, match=r"aircraft\[1\]\.track") as info:
+        parse_scenario(data)
+    assert message in str(info.value)
+
+
+def test_daa_run_is_deterministic(oracle: Path, h1_run: Path, tmp_path: Path, capsys: Any) -> None:
+    again = tmp_path / "again"
+    shutil.copy(h1_run / "config.toml", tmp_path / "cfg.toml")
+    assert cli(["run", str(tmp_path / "cfg.toml"), "--out", str(again)], capsys)[0] == 0
+    for name in ("daa.parquet", "trajectories.parquet"):  # the same bits
+        assert (again / name).read_bytes() == (h1_run / name).read_bytes()
