@@ -215,3 +215,29 @@ def test_daa_run_is_deterministic(oracle: Path, h1_run: Path, tmp_path: Path, ca
     assert cli(["run", str(tmp_path / "cfg.toml"), "--out", str(again)], capsys)[0] == 0
     for name in ("daa.parquet", "trajectories.parquet"):  # the same bits
         assert (again / name).read_bytes() == (h1_run / name).read_bytes()
+
+
+def test_airspace_runs_report_daa_figures_and_batch_equals_one_by_one() -> None:
+    """``daa.alerting`` on an airspace run (the responsibility study's run kind): the
+    DO-365 figures and per-UAS block appear, the same bits batched or one by one; with
+    nobody resolving (level-0 stand-ins, mode "manned": the UAS do not avoid) over the
+    run, the counts are consistent (LoWC needs an alert at most as often as it occurs)."""
+    from hasim.studies.airspace.batch import simulate_airspace_batch
+    from hasim.studies.airspace.run import parse_airspace_run, simulate_airspace
+    from hasim.studies.airspace.summary import DAA_FIGURES
+
+    cfg = parse_airspace_run(
+        {"mode": "manned", "pilots": "level0", "duration_s": 300.0,
+         "daa": {"alerting": "DO_365B_no_SUM"}}
+    )  # fmt: skip
+    batch = simulate_airspace_batch(cfg, [5, 6])
+    for seed, b in zip((5, 6), batch, strict=True):
+        one = simulate_airspace(cfg, seed).summary
+        b.pop("timings"), one.pop("timings")
+        assert b == one
+        assert set(DAA_FIGURES) <= set(b) and len(b["daa"]["ownships"]) == b["n_uas"] == 3
+        for o in b["daa"]["ownships"]:
+            assert sum(o["seconds_at_level"].values()) <= 301.0
+            assert o["lowc_events"] <= o["lowc_s"] and (o["lowc_s"] == 0) == (o["lowc_events"] == 0)
+    plain = parse_airspace_run({"mode": "manned", "pilots": "level0", "duration_s": 300.0})
+    assert not any(k.startswith("daa") for k in simulate_airspace(plain, 5).summary)

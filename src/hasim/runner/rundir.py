@@ -153,8 +153,9 @@ def run_scenario(
             if result.daa is not None:
                 from hasim.runner.daa_out import daa_summary, write_daa_table
 
-                summary["daa"] = daa_summary(result.daa, built.ids)
-                write_daa_table(result.daa, built.ids, tmp / DAA_FILE)
+                summary["daa"] = daa_summary(result.daa, built.ids, result.daa_world)
+                if result.daa.params.table:
+                    write_daa_table(result.daa, built.ids, tmp / DAA_FILE)
             (tmp / SUMMARY_FILE).write_text(summary_json(summary), encoding="utf-8")
     except (FileExistsError, NotADirectoryError, PermissionError) as exc:
         raise UserError(f"--out {out}: {exc.strerror or exc}") from None

@@ -65,12 +65,14 @@ class DaaParams:
         preset: its name (for the outputs).
         projection: ``"local"`` or ``"daidalus"`` (module doc).
         log_range_m: pairs within this horizontal range get rows in the DAA table, m.
+        table: keep the DAA table at all (the summary figures are kept either way).
     """
 
     alerting: AlertingParams = field(default_factory=lambda: DO_365B_NO_SUM)
     preset: str = "DO_365B_no_SUM"
     projection: Literal["local", "daidalus"] = "local"
     log_range_m: float = 50.0 * NM
+    table: bool = True
 
 
 LOG_COLUMNS: tuple[str, ...] = (
@@ -134,13 +136,14 @@ class DaaMonitor:
         alert = np.where(act, self.hyst.update(raw, state.t), 0)
         self.last = alert
         per_ac = np.where(self.own & state.active, 0, -1).astype(np.int64)
-        np.maximum.at(per_ac, (w, i), alert)
+        np.maximum.at(per_ac, (w, i), np.where(act, alert, -1))
         dwc = p.alerter.levels[min(1, len(p.alerter.levels) - 1)].volume
         lowc_pair = act & wcv(s, v, dwc)
         lowc = np.zeros(state.active.shape, bool)
         lowc[w[lowc_pair], i[lowc_pair]] = True
         self._accumulate(state.t, per_ac, lowc)
-        self._log(state.t, s, v, act, raw, alert, lowc_pair)
+        if self.params.table:
+            self._log(state.t, s, v, act, raw, alert, lowc_pair)
         return state.replace(alert=per_ac.astype(np.int8))
 
     def _accumulate(self, t: float, per_ac: IntArray, lowc: BoolArray) -> None:

@@ -125,8 +125,9 @@ def _daa_params(daa: DaaConfig) -> DaaParams:
     from hasim.saa.daa import ALERTING_PRESETS
 
     return DaaParams(
-        ALERTING_PRESETS[daa.alerting], daa.alerting, daa.projection, nm_to_m(daa.log_range_nm)
-    )
+        ALERTING_PRESETS[daa.alerting], daa.alerting, daa.projection,
+        nm_to_m(daa.log_range_nm), daa.table,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -266,3 +266,4 @@ class DaaConfig(StrictModel):
     log_range_nm: float = Field(
         50.0, gt=0, le=1000, description="Pairs within this range are written to daa.parquet, nm."
     )
+    table: bool = Field(True, description="Write daa.parquet (the per-pair alerting table).")

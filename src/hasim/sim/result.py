@@ -26,6 +26,7 @@ class SimResult:
         n_steps: steps simulated.
         timings_s: wall time spent per phase (for benchmarks; not part of the result).
         daa: the DO-365 alerting outcome (:class:`hasim.saa.daa.DaaMonitor`), or None.
+        daa_world: the world of ``daa`` this result is (:meth:`world`).
     """
 
     final_state: AircraftState
@@ -33,6 +34,7 @@ class SimResult:
     n_steps: int
     timings_s: dict[str, float] = field(default_factory=dict, compare=False)
     daa: DaaMonitor | None = field(default=None, compare=False)
+    daa_world: int = field(default=0, compare=False)
 
     def summary(self, ids: Sequence[str], world: int = 0) -> dict[str, Any]:
         """JSON-ready summary of one world (see :func:`hasim.sim.summary.summarize`)."""
@@ -40,9 +42,7 @@ class SimResult:
 
     def world(self, w: int) -> SimResult:
         """World ``w`` alone (W = 1), as a run of that world by itself would return it."""
-        if self.daa is not None and self.final_state.n_worlds > 1:
-            raise ValueError("a run with DAA alerting is one world (run it by itself)")
         return SimResult(
             self.final_state.world(w), self.metrics.world(w), self.n_steps, self.timings_s,
-            self.daa,
+            self.daa, w,
         )  # fmt: skip

@@ -366,7 +366,9 @@ class Stepper:
             self.recorder.record(state, self.metrics.in_los)
         if k + 1 in self._ends:
             stop = self._ends[k + 1]
-            kept = SimResult(state, self.metrics.summary(state, self._t0), k + 1, self.timings_s)
+            kept = SimResult(
+                state, self.metrics.summary(state, self._t0), k + 1, self.timings_s, self.daa
+            )
             self.ended.update({w: kept.world(w) for w in stop})
             still = state.active.copy()
             still[stop] = False

@@ -91,6 +91,17 @@ class AirspaceSaa(BaseModel):
     )
 
 
+class AirspaceDaa(BaseModel):
+    """``[daa]`` of an airspace run: the UAS's DO-365 alerting (the scenario's ``[daa]``,
+    docs/scenarios.md; the run summary gains the ``daa_*`` figures, docs/daa.md)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+    alerting: Literal["DO_365B_no_SUM", "DO_365B_no_SUM_Phase_II", "DO_365B_no_SUM_Non_Coop"] = (
+        Field("DO_365B_no_SUM", description="Alerting preset.")
+    )
+
+
 class AirspaceRunConfig(BaseModel):
     """One crowded-airspace run (``hasim airspace --config FILE.toml``; docs/responsibility.md).
 
@@ -105,6 +116,7 @@ class AirspaceRunConfig(BaseModel):
         levels: the level mix of the manned pilots (:class:`LevelMix`).
         traffic: the synthetic traffic generator's parameters (docs/traffic.md).
         saa: the UAS's SAA look-ahead and zone (:class:`AirspaceSaa`; absent: defaults).
+        daa: the UAS's DO-365 alerting (:class:`AirspaceDaa`; absent: off).
         kernels: the engine's kernels, ``"numpy"`` or ``"compiled"`` (``[sim] kernels``;
             absent: automatic, compiled for the paper's runs; the same results,
             docs/benchmarks.md "Kernels").
@@ -123,6 +135,9 @@ class AirspaceRunConfig(BaseModel):
         None, description='Engine kernels: "numpy" or "compiled" (absent: automatic).'
     )
     saa: AirspaceSaa | None = Field(None, description="UAS sense-and-avoid parameters.")
+    daa: AirspaceDaa | None = Field(
+        None, description="DO-365 alerting of the UAS (absent: off; docs/daa.md)."
+    )
 
 
 def parse_airspace_run(data: Mapping[str, Any], source: str = "<airspace>") -> AirspaceRunConfig:
@@ -217,6 +232,8 @@ def expand(cfg: AirspaceRunConfig, seed: int) -> Expanded:
     data = moded.model_dump(mode="json", exclude_none=True)
     if cfg.saa is not None:
         data["saa"] = {**data.get("saa", {}), **cfg.saa.model_dump(exclude_none=True)}
+    if cfg.daa is not None:
+        data["daa"] = {"alerting": cfg.daa.alerting, "table": False}  # the figures only
     data["name"] = f"airspace_{cfg.mode}_{cfg.resolver}_seed{seed}"
     data["description"] = (
         f"{data.get('description', '')} | hasim airspace: mode {cfg.mode}, resolver "

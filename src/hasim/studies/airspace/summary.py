@@ -22,9 +22,11 @@ if TYPE_CHECKING:
     from hasim.sim.engine import SimResult
     from hasim.studies.airspace.run import AirspaceRunConfig, Expanded
 
-__all__ = ["reference_key", "run_summary"]
+__all__ = ["DAA_FIGURES", "daa_figures", "reference_key", "run_summary"]
 
-_NOT_IN_REFERENCE: tuple[str, ...] = ("mode", "resolver", "pilots", "kernels", "record_every_s")
+_NOT_IN_REFERENCE: tuple[str, ...] = (
+    "mode", "resolver", "pilots", "kernels", "record_every_s", "daa",
+)  # fmt: skip
 """Run config fields the reference run does not depend on (every manned aircraft flies
 level-0 there, nobody resolves, and the kernels give the same bits)."""
 
@@ -88,6 +90,40 @@ def run_summary(
         out["aircraft"][i]["assigned_level"] = int(lvl_a)
         out["aircraft"][i]["level"] = int(lvl_f)
     out.update(encounter_figures(encounters))
+    if result.daa is not None:
+        out.update(daa_figures(result, ids))
     out["encounters"] = encounters
     out["timings"] = timings
     return out
+
+
+DAA_FIGURES: tuple[str, ...] = (
+    "daa_lowc_s_uas",
+    "daa_lowc_events_uas",
+    "daa_alerted_uas",
+    "daa_warning_s_uas",
+    "daa_mean_alert_lead_s_uas",
+)
+"""Scalar DO-365 figures of a run with ``[daa]``, summed over its UAS: seconds and events
+of loss of DAA well clear, UAS that got a corrective alert, seconds at the warning level,
+mean alert lead time (first LoWC minus first corrective alert, over the UAS that had
+both; None when none did)."""
+
+
+def daa_figures(result: SimResult, ids: tuple[str, ...]) -> dict[str, Any]:
+    """:data:`DAA_FIGURES` and the per-UAS ``daa`` block of the run."""
+    from hasim.runner.daa_out import daa_summary
+
+    assert result.daa is not None
+    block = daa_summary(result.daa, ids, result.daa_world)
+    own = block["ownships"]
+    leads = [o["alert_lead_s"] for o in own if o["alert_lead_s"] is not None]
+    last = str(len(result.daa.params.alerting.alerter.levels))
+    return {
+        "daa_lowc_s_uas": round(sum(o["lowc_s"] for o in own), 6),
+        "daa_lowc_events_uas": sum(o["lowc_events"] for o in own),
+        "daa_alerted_uas": sum(1 for o in own if o["max_alert"] >= 2),
+        "daa_warning_s_uas": round(sum(o["seconds_at_level"][last] for o in own), 6),
+        "daa_mean_alert_lead_s_uas": round(sum(leads) / len(leads), 6) if leads else None,
+        "daa": block,
+    }

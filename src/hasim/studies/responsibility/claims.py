@@ -36,6 +36,7 @@ from hasim.studies.airspace.levels import Mode
 __all__ = [
     "ALL_CLAIMS",
     "CLAIMS",
+    "DAA_FIGURES",
     "EMPTY",
     "ENCOUNTER_CLAIMS",
     "FIGURES",
@@ -102,6 +103,15 @@ SUMMARY_FIGURES: tuple[str, ...] = (
     "enc_los",
 )
 """Figures reported per (mode, resolver) in the study's ``summary.json``."""
+DAA_FIGURES: tuple[str, ...] = (
+    "daa_lowc_s_uas",
+    "daa_lowc_events_uas",
+    "daa_alerted_uas",
+    "daa_warning_s_uas",
+    "daa_mean_alert_lead_s_uas",
+)
+"""DO-365 figures (:data:`hasim.studies.airspace.summary.DAA_FIGURES`), reported beside
+:data:`SUMMARY_FIGURES` when the study runs with ``daa.alerting`` set (docs/daa.md)."""
 Verdict = Literal["holds", "does not hold", "inconclusive"]
 
 

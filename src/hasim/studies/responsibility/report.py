@@ -23,6 +23,7 @@ from hasim.runner.results import aggregate, load_results
 from hasim.scenarios.schema import SaaConfig
 from hasim.stats import FigureStats
 from hasim.studies.responsibility.claims import (
+    DAA_FIGURES,
     EMPTY,
     FIGURES,
     SUMMARY_FIGURES,
@@ -179,11 +180,13 @@ def claims_markdown(
             f"| {diffs} | **{r.verdict}** | **{r.paired_verdict}** |"
         )
     lines += ["", "### Every group (mean [95% interval] over seeds)", ""]
-    head = ["Resolver", "Mode", *SUMMARY_FIGURES]
+    daa = [f for f in DAA_FIGURES if any(f in g for g in stats.values())]
+    figures = (*SUMMARY_FIGURES, *daa)  # the DO-365 ones when the study ran with [daa]
+    head = ["Resolver", "Mode", *figures]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for res in resolvers:
         for m in modes:
-            cells = [fmt_stats(stats.get((m, res), {}).get(f, EMPTY)) for f in SUMMARY_FIGURES]
+            cells = [fmt_stats(stats.get((m, res), {}).get(f, EMPTY)) for f in figures]
             lines.append(f"| {resolver_label(res)} | {m} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -21,6 +21,7 @@ from hasim.runner.results import GroupResult
 from hasim.stats import FigureStats
 from hasim.studies.responsibility.claims import (
     ALL_CLAIMS,
+    DAA_FIGURES,
     EMPTY,
     SUMMARY_FIGURES,
     ClaimResult,
@@ -114,7 +115,8 @@ def group_stats(groups: Sequence[GroupResult]) -> dict[tuple[str, str], dict[str
     (every claim's figure is among them)."""
     return {
         (str(g.params["mode"]), str(g.params["resolver"])): {
-            f: g.figures.get(f, EMPTY) for f in SUMMARY_FIGURES
+            f: g.figures.get(f, EMPTY)
+            for f in (*SUMMARY_FIGURES, *(d for d in DAA_FIGURES if d in g.figures))
         }
         for g in groups
     }
