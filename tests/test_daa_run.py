@@ -192,7 +192,8 @@ def test_bad_daa_files_exit_2(
     ("edit", "message"),
     [
         (lambda tr: tr[:1], "needs at least 2 rows"),
-        (lambda tr: [tr[1], tr[0], *tr[2:]], "row 0: t_s must be 0"),
+        (lambda tr: [[-1.0, *tr[0][1:]], *tr[1:]], "row 0: t_s must be >= 0"),
+        (lambda tr: [tr[1], tr[0], *tr[2:]], "row 1: t_s 0 is not after"),
         (lambda tr: [tr[0], [0.0, *tr[1][1:]], *tr[2:]], "row 1: t_s 0 is not after"),
         (lambda tr: [[*tr[0][:1], 0.5, *tr[0][2:]], *tr[1:]], "row 0 must be the start"),
         (lambda tr: [tr[0], [*tr[1][:6]], *tr[2:]], "row 1: 6 values, need 7"),
@@ -241,3 +242,56 @@ def test_airspace_runs_report_daa_figures_and_batch_equals_one_by_one() -> None:
             assert o["lowc_events"] <= o["lowc_s"] and (o["lowc_s"] == 0) == (o["lowc_events"] == 0)
     plain = parse_airspace_run({"mode": "manned", "pilots": "level0", "duration_s": 300.0})
     assert not any(k.startswith("daa") for k in simulate_airspace(plain, 5).summary)
+
+
+def test_opensky_history_replays_real_traffic_as_tracks(shared_dir: Path, tmp_path: Path) -> None:
+    """``hasim import opensky --history``: 90 of 93 aircraft (3 with one report) fly their
+    reports open loop; each is where OpenSky saw it at every report (1e-9 deg), inactive
+    before its first report and after its last; a UAS added with [daa] is alerted against
+    this traffic (figures present)."""
+    from hasim.scenarios.opensky_history import import_opensky_history
+
+    src = shared_dir / "data" / "opensky" / "swiss_2018-08-01_1125-1155_opensky.csv"
+    cfg, rep = import_opensky_history(src)
+    assert len(rep.imported) == 90 and sum(len(v) for v in rep.excluded.values()) == 3
+    data = cfg.model_dump(mode="json", exclude_none=True)
+    data["sim"]["duration_s"] = 600.0
+    data["sim"]["record_every_s"] = 10.0
+    data["daa"] = {"alerting": "DO_365B_no_SUM", "table": False}
+    data["saa"] = {"equipped": "none"}
+    lat0, lon0 = data["frame"]["lat0_deg"], data["frame"]["lon0_deg"]
+    goal = {"lat_deg": lat0, "lon_deg": lon0 + 1.5, "alt_ft": 36000.0}
+    data["aircraft"].append(
+        {"id": "UAS1", "kind": "uas", "lat_deg": lat0, "lon_deg": lon0 - 1.5, "alt_ft": 36000.0,
+         "speed_kt": 340.0, "waypoints": [goal]}
+    )  # fmt: skip
+    scen = parse_scenario(data)
+    from hasim.runner.rundir import run_scenario
+    from hasim.scenarios.tomlw import resolved_config_toml
+
+    path = tmp_path / "h.toml"
+    path.write_text(resolved_config_toml(scen))
+    summary = run_scenario(path, tmp_path / "run")
+    traj = tmp_path / "run" / "trajectories.parquet"
+    ids, t, act = column(traj, "id"), column(traj, "t_s"), column(traj, "active")
+    lat, lon = column(traj, "lat_deg"), column(traj, "lon_deg")
+    checked = 0
+    for ac in scen.aircraft:
+        if ac.track is None:
+            continue
+        rows = np.array(ac.track)
+        mine = ids == ac.id
+        if rows[0, 0] > 600.0:  # enters after the run's end
+            assert not act[mine].any()
+            continue
+        rows = rows[rows[:, 0] <= 600.0]
+        at = {float(x): k for k, x in zip(np.flatnonzero(mine), t[mine], strict=True)}
+        for r in rows:
+            k = at[float(r[0])]  # reports are 10 s apart in whole seconds: recorded instants
+            if act[k]:
+                assert abs(lat[k] - r[1]) < 1e-9 and abs(lon[k] - r[2]) < 1e-9
+                checked += 1
+        before = mine & (t < rows[0, 0])
+        assert not act[before].any()  # not yet in the airspace
+    assert checked > 1500
+    assert summary["daa"]["ownships"][0]["id"] == "UAS1"

@@ -1,7 +1,8 @@
 """``hasim import ...`` and ``hasim export-scn``: traffic in and out of scenarios (DESIGN 8.3).
 
 * ``hasim import opensky FILE.csv|FILE.parquet --out S.toml [--time T] [--centre-lat LAT
-  --centre-lon LON] [--box-width-km 600 --box-length-km 300] [--max-age-s 60]``
+  --centre-lon LON] [--box-width-km 600 --box-length-km 300] [--max-age-s 60]``; with
+  ``--history [--until T]`` every report of the window as recorded tracks
 * ``hasim import scn FILE.scn --out S.toml [--centre-lat --centre-lon] [--box-width-km
   --box-length-km] [--until-s T]``
 * ``hasim import daa FILE.daa --out S.toml [--name N]`` (DAIDALUS encounters; docs/daa.md)
@@ -116,11 +117,38 @@ def opensky_command(
     name: _Name = None,
     report: _Report = None,
     force: _Force = False,
+    history: Annotated[
+        bool,
+        typer.Option(
+            "--history",
+            help="Every aircraft's reports from --time (default: first) to --until (default: "
+            "last) as recorded tracks, flown open loop (real traffic replayed).",
+        ),
+    ] = False,
+    until: Annotated[
+        float | None, typer.Option("--until", help="--history: end of the window, unix s.")
+    ] = None,
 ) -> None:
-    """Import the airborne aircraft of an OpenSky file at one instant."""
+    """Import the airborne aircraft of an OpenSky file at one instant (or, with --history,
+    every report of a window as recorded tracks)."""
     from hasim.scenarios.opensky import import_opensky
 
     _check_out(out, force)
+    if history:
+        from hasim.scenarios.opensky_history import import_opensky_history
+
+        check_range("--time", time_s, 0.0, _MAX_UNIX_S, " unix s")
+        check_range("--until", until, 0.0, _MAX_UNIX_S, " unix s")
+        check_range("--box-width-km", box_width_km, 1.0, MAX_BOX_KM, " km")
+        check_range("--box-length-km", box_length_km, 1.0, MAX_BOX_KM, " km")
+        cfg, rep = import_opensky_history(
+            file, start_s=time_s, end_s=until, centre_deg=_centre(centre_lat, centre_lon),
+            box_width_km=box_width_km, box_length_km=box_length_km, name=name,
+        )  # fmt: skip
+        _finish(cfg, out, rep.summary_lines(), report, rep.as_dict())
+        return
+    if until is not None:
+        raise UserError("--until goes with --history")
     check_range("--time", time_s, 0.0, _MAX_UNIX_S, " unix s")
     check_range("--box-width-km", box_width_km, 1.0, MAX_BOX_KM, " km")
     check_range("--box-length-km", box_length_km, 1.0, MAX_BOX_KM, " km")

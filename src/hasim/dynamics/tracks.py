@@ -3,7 +3,8 @@
 An aircraft with a recorded track (a DAIDALUS ``.daa`` intruder, replayed ADS-B) is
 not flown by the dynamics: at every step its position and velocity are the track's,
 linearly interpolated between samples (exact at the samples; no envelope, no pilot,
-no SAA), and it leaves the run after its last sample. :class:`RecordedTracks` holds the
+no SAA); it is in the run from its first sample (which may come after the start:
+traffic entering the airspace) to its last. :class:`RecordedTracks` holds the
 samples (local frame, and the geodetic ones the DAIDALUS projection of
 :mod:`hasim.saa.daa` uses); :class:`TrackPlayer` plays them forward, one cursor per
 aircraft, so a step costs O(N) however long the tracks are.
@@ -56,8 +57,13 @@ class TrackPlayer:
 
     def __init__(self, tracks: RecordedTracks) -> None:
         self.tr = tracks
+        self.tracked = tracks.tracked.copy()  # :meth:`stop` clears ended worlds
         self.cursor = np.zeros(tracks.n.shape, np.int64)  # last sample at or before t
         self.last = np.maximum(tracks.n - 1, 0)
+
+    def stop(self, worlds: list[int]) -> None:
+        """The worlds ``worlds`` have ended: their tracks no longer (re)activate anyone."""
+        self.tracked[worlds] = False
 
     def _weights(self, t: float) -> tuple[IntArray, IntArray, FloatArray, BoolArray]:
         tr = self.tr
@@ -65,7 +71,7 @@ class TrackPlayer:
         while True:  # advance every cursor whose next sample is at or before t
             nxt = np.minimum(self.cursor + 1, self.last)
             t_next = np.take_along_axis(ts, nxt[..., None], -1)[..., 0]
-            move = tr.tracked & (self.cursor < self.last) & (t_next <= t + 1e-9)
+            move = self.tracked & (self.cursor < self.last) & (t_next <= t + 1e-9)
             if not move.any():
                 break
             self.cursor = np.where(move, nxt, self.cursor)
@@ -76,7 +82,7 @@ class TrackPlayer:
         span = t1 - t0
         f = np.where(span > 0, np.clip((t - t0) / np.where(span > 0, span, 1.0), 0.0, 1.0), 0.0)
         t_end = np.take_along_axis(ts, self.last[..., None], -1)[..., 0]
-        alive = tr.tracked & (t <= t_end + 1e-9)
+        alive = self.tracked & (ts[..., 0] <= t + 1e-9) & (t <= t_end + 1e-9)
         return k0, k1, f, alive
 
     @staticmethod
@@ -87,10 +93,11 @@ class TrackPlayer:
         return out
 
     def apply(self, state: AircraftState) -> AircraftState:
-        """``state`` with every tracked aircraft at its track's state at ``state.t``; a
-        track that has ended leaves the run (inactive)."""
+        """``state`` with every tracked aircraft at its track's state at ``state.t``; it is
+        active from its first row to its last (the step loop then removes it while it is
+        outside the box), inactive before and after."""
         k0, k1, f, alive = self._weights(state.t)
-        m = self.tr.tracked
+        m = self.tracked
         pos = np.where(m[..., None], self._lerp(self.tr.pos, k0, k1, f), state.pos)
         vel = np.where(m[..., None], self._lerp(self.tr.vel, k0, k1, f), state.vel)
         speed, psi, theta = velocity_to_heading_pitch(vel)
@@ -103,7 +110,7 @@ class TrackPlayer:
             psi_cmd=np.where(m, psi, state.psi_cmd),
             theta_cmd=np.where(m, theta, state.theta_cmd),
             vel_cmd=np.where(m[..., None], vel, state.vel_cmd),
-            active=state.active & (alive | ~m),
+            active=np.where(m, alive, state.active),
         )
 
     def geodetic(self, t: float) -> tuple[FloatArray, FloatArray]:

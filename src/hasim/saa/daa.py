@@ -92,12 +92,13 @@ class DaaMonitor:
         self, state: AircraftState, params: DaaParams, dt_s: float, player: TrackPlayer | None
     ) -> None:
         self.params, self.dt_s, self.player = params, dt_s, player
-        own = state.active & (state.kind == UAS)
+        real = state.active if player is None else state.active | player.tr.tracked
+        own = real & (state.kind == UAS)  # (tracks that start later are real aircraft too)
         ww, ii = np.nonzero(own)
         n = state.n_aircraft
         jj = np.tile(np.arange(n), ww.size)
         w, i = np.repeat(ww, n), np.repeat(ii, n)
-        keep = (i != jj) & state.active[w, jj]
+        keep = (i != jj) & real[w, jj]
         self.w, self.i, self.j = w[keep], i[keep], jj[keep]
         self.own = own
         self.hyst = AlertHysteresis(self.w.size, params.alerting)

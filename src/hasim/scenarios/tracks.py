@@ -1,7 +1,8 @@
 """Recorded tracks in scenario files: ``track = [[t_s, lat, lon, alt_ft, ve, vn, vu], ...]``.
 
 An ``[[aircraft]]`` entry with a ``track`` flies it open loop
-(:mod:`hasim.dynamics.tracks`): rows of time (s, from 0, strictly increasing),
+(:mod:`hasim.dynamics.tracks`): rows of time (s, from >= 0, strictly increasing; the
+aircraft enters the run at its first row),
 latitude and longitude (deg), altitude (ft) and the east, north and up velocity (kt,
 kt, ft/min), as a DAIDALUS ``.daa`` file or an ADS-B history gives them. The scenario
 needs a ``[frame]``; the aircraft's start (``lat_deg``, ``lon_deg``, ``alt_ft``) is the
@@ -49,8 +50,8 @@ def check_track(rows: Sequence[Sequence[float]]) -> str | None:
         if not all(math.isfinite(float(x)) for x in row):
             return f"row {k}: not finite"
         t, lat, lon, _, ve, vn, vu = (float(x) for x in row)
-        if k == 0 and t != 0.0:
-            return f"row 0: t_s must be 0 (got {t:g})"
+        if k == 0 and t < 0.0:
+            return f"row 0: t_s must be >= 0 (got {t:g})"
         if t <= prev:
             return f"row {k}: t_s {t:g} is not after the previous row's {prev:g}"
         if not (-90.0 < lat < 90.0 and -180.0 <= lon <= 180.0):

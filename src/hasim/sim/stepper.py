@@ -256,6 +256,11 @@ class Stepper:
         world_steps: Sequence[int] | None = None,
     ) -> None:
         state.validate()
+        tracks = plan.tracks
+        self._tracks = TrackPlayer(tracks) if tracks is not None and tracks.tracked.any() else None
+        self._tracked = np.zeros_like(state.active) if tracks is None else tracks.tracked
+        if self._tracks is not None:  # (a track may start later: inactive until then)
+            state = self._tracks.apply(state)
         for policy in pilots.policies:
             policy.reset(state)
         self.state, self.plan, self.params, self.pilots, self.rng = state, plan, params, pilots, rng
@@ -281,11 +286,6 @@ class Stepper:
         self._uas = state.kind == UAS
         self._manned = state.kind == MANNED
         self._rec_every = max(1, round(recorder.every_s / params.dt_s)) if recorder else 0
-        tracks = plan.tracks
-        self._tracks = TrackPlayer(tracks) if tracks is not None and tracks.tracked.any() else None
-        self._tracked = np.zeros_like(state.active) if tracks is None else tracks.tracked
-        if self._tracks is not None:
-            state = self._tracks.apply(state)
         self.daa = (
             None if params.daa is None else DaaMonitor(state, params.daa, params.dt_s, self._tracks)
         )
@@ -372,6 +372,8 @@ class Stepper:
             self.ended.update({w: kept.world(w) for w in stop})
             still = state.active.copy()
             still[stop] = False
+            if self._tracks is not None:
+                self._tracks.stop(stop)
             state = state.replace(active=still)
             self._latched = np.where(still, self._latched, -1)
         c5 = time.perf_counter()
