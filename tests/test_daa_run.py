@@ -98,6 +98,9 @@ def test_h1_summary_counts_the_alerts(h1_run: Path) -> None:
     assert own["first_alert_s"] == {"1": 112.0, "2": 112.0, "3": 142.0} and own["max_alert"] == 3
     assert own["lowc_s"] == 39.0 and own["lowc_events"] == 1 and own["first_lowc_s"] == 165.0
     assert own["alert_lead_s"] == 53.0  # corrective alert 53 s before losing well clear
+    # severity: the closest horizontal approach while in LoWC is DAIDALUS's at t = 200 s
+    assert abs(own["lowc_min_horizontal_m"] / NM - 0.145264) < 1e-6
+    assert own["lowc_min_vertical_m"] == 0.0
 
 
 def test_recorded_tracks_are_flown_exactly(oracle: Path, tmp_path: Path, capsys: Any) -> None:

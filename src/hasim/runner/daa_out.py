@@ -5,7 +5,8 @@ columns of :data:`hasim.saa.daa.LOG_COLUMNS` with ids for the slots and lengths 
 units of their names (SI; the DAIDALUS alerting table, docs/daa.md). The summary block,
 per DAA ownship: the most severe alert, the seconds at each level, the first time of
 each level, the loss of DAA well clear (LoWC: inside the corrective level's volume of
-some intruder) in seconds and events with its first time, and the alert lead time (the
+some intruder) in seconds and events with its first time and its severity (the smallest
+horizontal and vertical separation while in it, m; None without LoWC), and the alert lead time (the
 first LoWC minus the first corrective alert; None when either never happened).
 """
 
@@ -30,6 +31,10 @@ def _t(x: float) -> float | None:
     return None if math.isnan(x) else round(float(x), 6)
 
 
+def _finite(x: float) -> float | None:
+    return round(float(x), 6) if math.isfinite(x) else None
+
+
 def daa_summary(mon: DaaMonitor, ids: Sequence[str], world: int = 0) -> dict[str, Any]:
     """The ``daa`` block of ``summary.json`` for one world."""
     levels = mon.params.alerting.alerter.levels
@@ -52,6 +57,8 @@ def daa_summary(mon: DaaMonitor, ids: Sequence[str], world: int = 0) -> dict[str
                 "lowc_s": round(float(mon.lowc_s[world, i]), 6),
                 "lowc_events": int(mon.lowc_events[world, i]),
                 "first_lowc_s": lowc_first,
+                "lowc_min_horizontal_m": _finite(mon.lowc_min_h[world, i]),
+                "lowc_min_vertical_m": _finite(mon.lowc_min_v[world, i]),
                 "alert_lead_s": lead,
             }
         )

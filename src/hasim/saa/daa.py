@@ -7,7 +7,8 @@ When a scenario has a ``[daa]`` table (:class:`DaaParams`), the step loop keeps 
 (``AircraftState.alert``: the most severe over its intruders; -1 for the other
 aircraft), and the monitor accumulates per ownship the seconds at each level, the
 first time of each level and the loss of DAA well clear (LoWC: the corrective level's
-volume, DO-365's DWC) with its events, plus, for pairs within ``log_range_m``, one
+volume, DO-365's DWC) with its events and severity (the smallest horizontal and
+vertical separation while in it), plus, for pairs within ``log_range_m``, one
 row per pair and instant (the DAIDALUS alerting table: ``daa.parquet``).
 
 Geometry: ``projection = "local"`` uses the run's local frame; ``"daidalus"`` uses the
@@ -110,6 +111,8 @@ class DaaMonitor:
         self.lowc_s = np.zeros(shape)
         self.lowc_events = np.zeros(shape, np.int64)
         self.first_lowc = np.full(shape, np.nan)
+        self.lowc_min_h = np.full(shape, np.inf)  # severity: closest approach while in LoWC
+        self.lowc_min_v = np.full(shape, np.inf)
         self._in_lowc = np.zeros(shape, bool)
         self.rows: list[list[np.ndarray]] = []
 
@@ -142,6 +145,10 @@ class DaaMonitor:
         lowc_pair = act & wcv(s, v, dwc)
         lowc = np.zeros(state.active.shape, bool)
         lowc[w[lowc_pair], i[lowc_pair]] = True
+        if lowc_pair.any():
+            lw, li, ls = w[lowc_pair], i[lowc_pair], s[lowc_pair]
+            np.minimum.at(self.lowc_min_h, (lw, li), np.hypot(ls[:, 0], ls[:, 1]))
+            np.minimum.at(self.lowc_min_v, (lw, li), np.abs(ls[:, 2]))
         self._accumulate(state.t, per_ac, lowc)
         if self.params.table:
             self._log(state.t, s, v, act, raw, alert, lowc_pair)
