@@ -298,3 +298,53 @@ def test_opensky_history_replays_real_traffic_as_tracks(shared_dir: Path, tmp_pa
         assert not act[before].any()  # not yet in the airspace
     assert checked > 1500
     assert summary["daa"]["ownships"][0]["id"] == "UAS1"
+
+
+PHASE_I_LEVELS = [
+    {"dthr_nm": 0.66, "zthr_ft": 700.0, "tthr_s": 35.0, "alerting_time_s": 55.0,
+     "early_alerting_time_s": 75.0, "region": "NONE"},
+    {"dthr_nm": 0.66, "zthr_ft": 450.0, "tthr_s": 35.0, "alerting_time_s": 55.0,
+     "early_alerting_time_s": 75.0, "region": "MID"},
+    {"dthr_nm": 0.66, "zthr_ft": 450.0, "tthr_s": 35.0, "alerting_time_s": 25.0,
+     "early_alerting_time_s": 55.0, "region": "NEAR"},
+]  # fmt: skip
+
+
+def test_a_custom_alerter_in_toml(oracle: Path) -> None:
+    """``alerting = "custom"`` with DO-365B Phase I's levels written out is the preset
+    (same alerting parameters, same H1 alert levels); a stricter M of N (3 of 4) raises
+    each level one second later; bad tables are named."""
+    from hasim.saa.alerting import DO_365B_NO_SUM
+    from hasim.scenarios.daa_file import import_daa
+
+    cfg, _ = import_daa(oracle / "H1.daa")
+    data = cfg.model_dump(mode="json", exclude_none=True)
+    data["daa"] = {"alerting": "custom", "projection": "daidalus", "levels": PHASE_I_LEVELS}
+
+    def levels(d: dict[str, Any]) -> np.ndarray:
+        built = build_scenario(parse_scenario(d))
+        assert built.params.daa is not None
+        res = simulate(
+            built.state, built.plan, built.params, built.pilots, np.random.default_rng(0)
+        )
+        assert res.final_state.alert is not None and res.daa is not None
+        return np.asarray(res.daa.table()["alert_level"])
+
+    built = build_scenario(parse_scenario(data))
+    assert built.params.daa is not None
+    custom = built.params.daa.alerting
+    assert custom.alerter.levels == DO_365B_NO_SUM.alerter.levels
+    assert (custom.lookahead_s, custom.m, custom.n) == (180.0, 2, 4)
+    gold = csv_column(oracle, "Alert Level").astype(np.int64)
+    assert np.array_equal(levels(data), gold)
+    strict = levels({**data, "daa": {**data["daa"], "m": 3}})
+    assert np.flatnonzero(strict == 2)[0] == np.flatnonzero(gold == 2)[0] + 1
+    for bad, field in (
+        ({"alerting": "DO_365B_no_SUM", "levels": PHASE_I_LEVELS}, "daa.levels"),
+        ({"alerting": "custom"}, "daa.levels"),
+        ({"alerting": "custom", "levels": PHASE_I_LEVELS, "m": 5}, "daa.n"),
+        ({"alerting": "custom", "levels": [{**PHASE_I_LEVELS[0], "early_alerting_time_s": 10.0}]},
+         "early_alerting_time_s"),
+    ):  # fmt: skip
+        with pytest.raises(ScenarioError, match=field):
+            parse_scenario({**data, "daa": bad})

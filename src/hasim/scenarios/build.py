@@ -40,9 +40,9 @@ from hasim.kernels import auto_kernels
 from hasim.pilots.base import PilotPolicy, PilotSet
 from hasim.pilots.registry import PilotSpec
 from hasim.saa.base import SaaParams
-from hasim.saa.daa import DaaParams
+from hasim.scenarios.daa_section import daa_params
 from hasim.scenarios.loader import ScenarioError
-from hasim.scenarios.schema import DaaConfig, PointConfig, ScenarioConfig
+from hasim.scenarios.schema import PointConfig, ScenarioConfig
 from hasim.scenarios.tracks import recorded_tracks, track_si
 from hasim.sim.params import BoxParams, SimParams
 from hasim.types import FloatArray, Int8Array
@@ -116,18 +116,8 @@ def sim_params(cfg: ScenarioConfig) -> SimParams:
         box=BoxParams(x_min_m=-hx, x_max_m=hx, y_min_m=-hy, y_max_m=hy),
         uas_capture_radius_m=nm_to_m(dyn.uas_capture_radius_nm),
         record_every_s=cfg.sim.record_every_s,
-        daa=None if cfg.daa is None else _daa_params(cfg.daa),
+        daa=None if cfg.daa is None else daa_params(cfg.daa),
     )
-
-
-def _daa_params(daa: DaaConfig) -> DaaParams:
-    """``[daa]`` in SI (:class:`hasim.saa.daa.DaaParams`)."""
-    from hasim.saa.daa import ALERTING_PRESETS
-
-    return DaaParams(
-        ALERTING_PRESETS[daa.alerting], daa.alerting, daa.projection,
-        nm_to_m(daa.log_range_nm), daa.table,
-    )  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field, field_validator, model_validator
 
 from hasim.scenarios import limits as L
+from hasim.scenarios.daa_section import DaaConfig
 from hasim.scenarios.fields import (
     FieldError,
     PilotHorizonNm,
@@ -24,7 +25,6 @@ from hasim.scenarios.fields import (
 )
 from hasim.scenarios.sections import (
     BoxConfig,
-    DaaConfig,
     DynamicsConfig,
     FrameConfig,
     SaaConfig,

@@ -19,7 +19,6 @@ from hasim.units import FT, KM, NM
 
 __all__ = [
     "BoxConfig",
-    "DaaConfig",
     "DynamicsConfig",
     "FrameConfig",
     "SaaConfig",
@@ -244,26 +243,3 @@ class FrameConfig(StrictModel):
 
     lat0_deg: float = Field(gt=-90, lt=90, description="Latitude of the origin, deg.")
     lon0_deg: float = Field(ge=-180, le=180, description="Longitude of the origin, deg.")
-
-
-class DaaConfig(StrictModel):
-    """``[daa]``: DO-365 DAA alerting of every UAS against every other aircraft
-    (:mod:`hasim.saa.daa`, docs/daa.md)."""
-
-    alerting: Literal["DO_365B_no_SUM", "DO_365B_no_SUM_Phase_II", "DO_365B_no_SUM_Non_Coop"] = (
-        Field(
-            "DO_365B_no_SUM",
-            description="Alerting preset: DAIDALUS v2.0.4's DO_365B_no_SUM.conf, alerter 1-3.",
-        )
-    )
-    projection: Literal["local", "daidalus"] = Field(
-        "local",
-        description=(
-            'Pair geometry: the local frame, or "daidalus": recorded tracks projected as '
-            "DAIDALUS does (tangent plane at the ownship)."
-        ),
-    )
-    log_range_nm: float = Field(
-        50.0, gt=0, le=1000, description="Pairs within this range are written to daa.parquet, nm."
-    )
-    table: bool = Field(True, description="Write daa.parquet (the per-pair alerting table).")
