@@ -151,6 +151,7 @@ def test_manifest_has_every_stage(paper_dir: Path) -> None:
     # the quick sweep: the preset, then the look-ahead and the UAS count changed alone
     assert m["stages"]["sensitivity"]["configurations"] == 3
     assert m["stages"]["sensitivity"]["runs"] == 3 * 2 * 3 * 1
+    assert m["stages"]["daa"]["runs"] == 2 * 3 * 1  # DO-365 extension: SAA1, 2 seeds
     assert m["environment"]["code_version"]["hasim"]
     assert m["report_missing_figures"] == []
 
@@ -196,6 +197,13 @@ def test_results_doc_from_the_paper_dir(paper_dir: Path, tmp_path: Path) -> None
     assert table.strip() in text
     inter = (paper_dir / "interaction" / "responsibility_table.md").read_text(encoding="utf-8")
     assert inter.partition("\n")[2].strip() in text  # retitled, body unchanged
+    # the DO-365 extension: every group's row of its figures, marked beyond the paper
+    daa = _load(paper_dir / "daa" / "summary.json")
+    assert daa["base_config"]["daa"]["alerting"] == "DO_365B_no_SUM"
+    assert "*Beyond the paper.*" in text
+    for g in daa["groups"]:
+        lowc = g["figures"]["daa_lowc_s_uas"]
+        assert f"| {g['mode']} | SAA1 | " in text and lowc["n"] == 2
     for link in re.findall(r"\]\((figures/[^)]+)\)", text):
         assert (docs / link).is_file(), link
     assert (docs / "figures" / "sensitivity.png").read_bytes() == (

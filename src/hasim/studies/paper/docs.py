@@ -11,12 +11,14 @@ from pathlib import Path
 
 from hasim.io import UserError
 from hasim.studies.encounters.docs import write_encounters_docs
+from hasim.studies.paper.report import SECTIONS
+from hasim.studies.responsibility.daa_table import daa_markdown
 from hasim.studies.responsibility.report import (
     INTERACTION_TITLE,
     write_responsibility_docs,
     write_sensitivity_docs,
 )
-from hasim.studies.results_doc import read_summary
+from hasim.studies.results_doc import RESULTS_FILE, read_summary, update_section
 from hasim.studies.scripted.docs import write_scripted_docs
 
 __all__ = ["PAPER_SECTIONS", "write_paper_docs"]
@@ -27,6 +29,7 @@ PAPER_SECTIONS: tuple[str, ...] = (
     "responsibility",
     "interaction",
     "sensitivity",
+    "daa",
 )
 """The sections of ``results.md`` a paper directory writes (its stages of the same names)."""
 
@@ -56,6 +59,10 @@ def write_paper_docs(root: str | Path, docs_dir: str | Path) -> list[str]:
     if (root / "sensitivity" / "sensitivity_table.md").is_file():
         write_sensitivity_docs(root / "sensitivity", docs, section="sensitivity", command=cmd)
         done.append("sensitivity")
+    if (root / "daa" / "summary.json").is_file():
+        body = daa_markdown(read_summary(root / "daa"), SECTIONS["daa"])
+        update_section(docs / RESULTS_FILE, "daa", body + f"\nWritten by {cmd}.\n")
+        done.append("daa")
     if not done:
         raise UserError(f"--paper {root}: holds no study of hasim paper (run it first)")
     return done

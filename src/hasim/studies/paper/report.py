@@ -6,7 +6,8 @@ network). Sections in the paper's order, each with a stable ``id``
 crowded airspace (Fig. 1), single encounters (Fig. 5), the scripted encounters
 (Figs. 6-17), the responsibility study (Figs. 18-21), the same study on the
 interaction preset and its sensitivity to the SAA and traffic parameters (beyond the
-paper; issue 14), then the run configuration and the timings. The study sections
+paper; issue 14), the DO-365 alerting extension (beyond the paper; issue 17), then the
+run configuration and the timings. The study sections
 render the same Markdown as ``docs/results.md`` (:mod:`hasim.studies.encounters.docs`,
 :mod:`hasim.studies.scripted.docs`, :mod:`hasim.studies.responsibility.report`), so
 the report and the docs can never disagree on a number or a verdict. The airspace
@@ -25,6 +26,7 @@ from hasim.io.atomic import atomic_write_text
 from hasim.pilots.policy_store import available_policies, policies_dir, policy_filename
 from hasim.studies.encounters.docs import encounters_markdown
 from hasim.studies.responsibility.claims import FIGURES
+from hasim.studies.responsibility.daa_table import daa_markdown
 from hasim.studies.responsibility.report import INTERACTION_TITLE, TABLE_FILE, retitle
 from hasim.studies.responsibility.sensitivity import SENSITIVITY_FIGURE, SENSITIVITY_TABLE
 from hasim.studies.results_doc import pct
@@ -45,6 +47,7 @@ SECTIONS: dict[str, str] = {
     "fig18-21": "Responsibility (paper Figs. 18-21)",
     "interaction": "Responsibility where pilots and UAS interact (interaction preset)",
     "sensitivity": "Sensitivity to the SAA and traffic parameters",
+    "daa": "Extension: DO-365 detect-and-avoid alerting of the UAS (beyond the paper)",
     "config": "Run configuration",
     "timings": "Timings",
 }
@@ -197,6 +200,14 @@ def _sensitivity(root: Path, embed: Embedder) -> str:
     return markdown_to_html(md, embed)
 
 
+def _daa(root: Path, embed: Embedder) -> str:
+    d = root / "daa"
+    if not (d / "summary.json").is_file():
+        return '<p class="missing">the daa stage has no summary.json</p>'
+    doc = json.loads((d / "summary.json").read_text(encoding="utf-8"))
+    return markdown_to_html(daa_markdown(doc, SECTIONS["daa"]), embed)
+
+
 def _config(root: Path, manifest: Mapping[str, Any]) -> str:
     env = manifest.get("environment", {})
     parts = [
@@ -205,7 +216,7 @@ def _config(root: Path, manifest: Mapping[str, Any]) -> str:
         "<p>Environment:</p>",
         pre(json.dumps(env, indent=2)),
     ]
-    for stage in ("responsibility", "interaction", "sensitivity"):
+    for stage in ("responsibility", "interaction", "sensitivity", "daa"):
         scen = root / stage / "scenario.toml"
         if scen.is_file():
             parts += [f"<p>Base config of the {stage} study:</p>", pre(scen.read_text("utf-8"))]
@@ -238,6 +249,7 @@ def render_report(root: Path, manifest: Mapping[str, Any]) -> tuple[str, list[st
         "fig18-21": _responsibility(root, embed),
         "interaction": _responsibility(root, embed, "interaction", INTERACTION_TITLE),
         "sensitivity": _sensitivity(root, embed),
+        "daa": _daa(root, embed),
         "config": _config(root, manifest),
         "timings": _timings(root, manifest),
     }

@@ -16,9 +16,12 @@ Stages, each in its own subdirectory of the output directory (DESIGN 9, 11; issu
 6. ``sensitivity/``: the claims per SAA and traffic configuration around the interaction
    preset, one parameter at a time (UAS look-ahead, zone radius, UAS count; SAA1 and
    SAA2, 10 seeds; :mod:`hasim.studies.responsibility.sensitivity`).
-7. ``replays/``: an interactive replay page (:mod:`hasim.viz.replay`) of the airspace
+7. ``daa/``: beyond the paper, the interaction preset with DO-365B alerting of the UAS
+   (``daa.alerting``; SAA1, 10 held-out seeds): loss of DAA well clear and alerts per
+   mode (:mod:`hasim.studies.responsibility.daa_table`; docs/daa.md).
+8. ``replays/``: an interactive replay page (:mod:`hasim.viz.replay`) of the airspace
    run and of every scripted run.
-8. ``report.html`` (:mod:`hasim.studies.paper.report`) and ``paper.json``: the plan, the code
+9. ``report.html`` (:mod:`hasim.studies.paper.report`) and ``paper.json``: the plan, the code
    version, the wall time of each stage and where each output is.
 
 ``--quick`` (:func:`paper_plan` with ``quick=True``) runs the same stages reduced (fewer
@@ -67,6 +70,7 @@ STAGES: tuple[str, ...] = (
     "responsibility",
     "interaction",
     "sensitivity",
+    "daa",
     "replays",
 )
 """The stages, in the order they run (the report follows the paper's order instead)."""
@@ -102,6 +106,7 @@ class PaperPlan:
         sensitivity_seeds, sensitivity_resolvers: of the sensitivity study.
         sensitivity: swept path -> values, each varied alone around the interaction
             preset.
+        daa_seeds, daa_resolvers: of the DO-365 extension study (held out).
         replay_max_frames: frames embedded per replay page.
         n_jobs: local workers of the responsibility study (None: all cores).
         encounter_workers: processes over the encounter study's (horizon, pairing) cases.
@@ -123,6 +128,8 @@ class PaperPlan:
     sensitivity: dict[str, tuple[float | int, ...]] = field(
         default_factory=lambda: dict(_SENSITIVITY)
     )
+    daa_seeds: tuple[int, ...] = tuple(range(1000, 1010))
+    daa_resolvers: tuple[str, ...] = ("fasano",)
     replay_max_frames: int = 1800
     n_jobs: int | None = None
     encounter_workers: int = 1
@@ -141,6 +148,7 @@ def paper_plan(quick: bool = False, n_jobs: int | None = None) -> PaperPlan:
         interaction_seeds=QUICK_SEEDS,
         sensitivity_seeds=QUICK_SEEDS,
         sensitivity_resolvers=("fasano",),
+        daa_seeds=QUICK_SEEDS,
         sensitivity={"saa.lookahead_s": (120.0,), "traffic.uas.count": (6,)},
         airspace={
             "mode": "shared",
@@ -315,6 +323,22 @@ def _stage_sensitivity(plan: PaperPlan, out: Path, progress: PaperProgress) -> d
     )
 
 
+DAA_BASE: dict[str, Any] = {"daa": {"alerting": "DO_365B_no_SUM"}}
+"""The DO-365 stage's base config over the interaction preset."""
+
+
+def _stage_daa(plan: PaperPlan, out: Path, progress: PaperProgress) -> dict[str, Any]:
+    return _study(
+        plan,
+        out,
+        progress,
+        seeds=plan.daa_seeds,
+        resolvers=plan.daa_resolvers,
+        preset="interaction",
+        base=DAA_BASE,
+    )
+
+
 def replay_targets(root: Path) -> dict[str, Path]:
     """Replay page name -> run directory: the airspace run and every scripted run."""
     targets: dict[str, Path] = {}
@@ -344,6 +368,7 @@ _STAGE_FUNCS: dict[str, Callable[[PaperPlan, Path, PaperProgress], dict[str, Any
     "responsibility": _stage_responsibility,
     "interaction": _stage_interaction,
     "sensitivity": _stage_sensitivity,
+    "daa": _stage_daa,
     "replays": _stage_replays,
 }
 
@@ -356,7 +381,7 @@ def describe_stage(name: str, info: dict[str, Any]) -> str:
         return f"{info['runs']} runs"
     if name == "airspace":
         return f"{info['n_aircraft']} aircraft, {info['duration_s']:g} s simulated"
-    if name in ("responsibility", "interaction", "sensitivity"):
+    if name in ("responsibility", "interaction", "sensitivity", "daa"):
         n_cfg = info.get("configurations")
         configs = f" over {n_cfg} configurations" if n_cfg is not None else ""
         return (

@@ -1,0 +1,56 @@
+"""The DO-365 extension's table: a responsibility study run with ``daa.alerting``.
+
+Beyond the paper (issue 17 item 7; docs/daa.md): per (mode, resolver) group, the mean
+[95% interval] over seeds of each :data:`~hasim.studies.responsibility.claims.DAA_FIGURES`
+figure (summed over the run's UAS), read from the study's ``summary.json``. The same
+Markdown goes into ``hasim paper``'s report and docs/results.md.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from hasim.stats import FigureStats
+from hasim.studies.responsibility.claims import DAA_FIGURES, resolver_label
+from hasim.studies.responsibility.report import fmt_stats
+
+__all__ = ["DAA_LABELS", "daa_markdown"]
+
+DAA_LABELS: dict[str, str] = {
+    "daa_lowc_s_uas": "loss of DAA well clear, s",
+    "daa_lowc_events_uas": "LoWC events",
+    "daa_alerted_uas": "UAS with a corrective alert",
+    "daa_warning_s_uas": "time at warning, s",
+    "daa_mean_alert_lead_s_uas": "alert lead time, s",
+}
+"""Column titles of :data:`DAA_FIGURES` (per run, summed over the UAS)."""
+
+
+def daa_markdown(summary: Mapping[str, Any], heading: str) -> str:
+    """The table of a study's DO-365 figures under ``heading`` (a ``##`` title)."""
+    base = summary.get("base_config", {})
+    alerting = (base.get("daa") or {}).get("alerting", "?")
+    seeds = summary.get("seeds", [])
+    span = f"{min(seeds)}-{max(seeds)}" if seeds else "none"
+    lines = [
+        f"## {heading}",
+        "",
+        "*Beyond the paper.* The UAS of the interaction preset (look-ahead "
+        f"{(base.get('saa') or {}).get('lookahead_s', 'default')} s) alert with DO-365B "
+        f"(`{alerting}`: DTHR 0.66 nmi, ZTHR 450 ft, TTHR 35 s; DAIDALUS's configuration, "
+        "checked against DAIDALUS in docs/daa.md) against every other aircraft; per run, "
+        f"summed over the UAS, mean [95% interval] over seeds {span}.",
+        "",
+        "| Mode | Resolver | " + " | ".join(DAA_LABELS[f] for f in DAA_FIGURES) + " |",
+        "|" + "---|" * (2 + len(DAA_FIGURES)),
+    ]
+    for g in summary.get("groups", []):
+        figs = g.get("figures", {})
+        cells = [
+            fmt_stats(FigureStats.from_doc(figs[f])) if f in figs else "n/a" for f in DAA_FIGURES
+        ]
+        lines.append(
+            f"| {g['mode']} | {resolver_label(g['resolver'])} | " + " | ".join(cells) + " |"
+        )
+    return "\n".join(lines) + "\n"
