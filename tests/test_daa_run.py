@@ -348,3 +348,25 @@ def test_a_custom_alerter_in_toml(oracle: Path) -> None:
     ):  # fmt: skip
         with pytest.raises(ScenarioError, match=field):
             parse_scenario({**data, "daa": bad})
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["import", "daa", "missing.daa"], "file not found"),
+        (["import", "opensky", "OPENSKY", "--until", "1533123000"], "--until goes with --history"),
+        (["import", "opensky", "OPENSKY", "--history", "--time", "1533124000", "--until",
+          "1533123000"], "is empty"),
+        (["import", "opensky", "OPENSKY", "--history", "--until", "-5"], "--until"),
+    ],
+)  # fmt: skip
+def test_bad_import_flags_exit_2(
+    args: list[str], message: str, shared_dir: Path, tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:  # fmt: skip
+    src = shared_dir / "data" / "opensky" / "swiss_2018-08-01_1125-1155_opensky.csv"
+    argv = [str(src) if a == "OPENSKY" else str(tmp_path / a) if a.endswith(".daa") else a
+            for a in args]  # fmt: skip
+    out = tmp_path / "s.toml"
+    code, _, err = cli([*argv, "--out", str(out)], capsys)
+    assert code == 2 and message in err and err.count("\n") == 1 and not out.exists()
