@@ -370,3 +370,45 @@ def test_bad_import_flags_exit_2(
     out = tmp_path / "s.toml"
     code, _, err = cli([*argv, "--out", str(out)], capsys)
     assert code == 2 and message in err and err.count("\n") == 1 and not out.exists()
+
+
+def test_ownships_all_measures_well_clear_between_manned_aircraft() -> None:
+    """``ownships = "all"``: every aircraft monitors; three level-0 aircraft fly straight
+    lines, so the seconds each spends in loss of DAA well clear are the sampled instants
+    where the DO-365 volume (corrective level) holds for it and some other aircraft on
+    those lines (an independent count with hasim.geometry.wellclear.wcv)."""
+    from hasim.geometry.wellclear import wcv
+    from hasim.saa.alerting import DO_365B_NO_SUM
+
+    data = {
+        "name": "wc", "sim": {"duration_s": 300.0},
+        "daa": {"ownships": "all", "table": False},
+        "aircraft": [
+            {"id": "A", "kind": "manned", "x_nm": -20.0, "y_nm": 0.0, "alt_ft": 20000.0,
+             "speed_kt": 300.0, "destination": {"x_nm": 60.0, "y_nm": 0.0, "alt_ft": 20000.0}},
+            {"id": "B", "kind": "manned", "x_nm": 20.0, "y_nm": 0.3, "alt_ft": 20200.0,
+             "speed_kt": 320.0, "destination": {"x_nm": -60.0, "y_nm": 0.3, "alt_ft": 20200.0}},
+            {"id": "C", "kind": "manned", "x_nm": 0.0, "y_nm": -25.0, "alt_ft": 19700.0,
+             "speed_kt": 280.0, "destination": {"x_nm": 0.0, "y_nm": 60.0, "alt_ft": 19700.0}},
+        ],
+    }  # fmt: skip
+    built = build_scenario(parse_scenario(data))
+    res = simulate(built.state, built.plan, built.params, built.pilots, np.random.default_rng(0))
+    assert res.daa is not None
+    p0, v0 = built.state.pos[0], built.state.vel[0]
+    vol = DO_365B_NO_SUM.alerter.levels[1].volume
+    t = np.arange(0.0, 301.0)[:, None, None]
+    pos = p0[None] + t * v0[None]  # (T, 3, 3): straight lines
+    expect = np.zeros(3)
+    for i in range(3):
+        hit = np.zeros(t.shape[0], bool)
+        for j in range(3):
+            if j != i:
+                hit |= wcv(
+                    pos[:, j] - pos[:, i], np.broadcast_to(v0[j] - v0[i], (t.shape[0], 3)), vol
+                )
+        expect[i] = hit.sum()
+    assert expect.max() > 0  # A and B meet head-on
+    assert np.allclose(res.final_state.pos[0], pos[-1], atol=1e-6)  # they did fly straight
+    assert np.array_equal(res.daa.lowc_s[0], expect)
+    assert res.daa.lowc_s[0, 0] == res.daa.lowc_s[0, 1] > 0  # the pair's two views agree

@@ -2,7 +2,8 @@
 
 When a scenario has a ``[daa]`` table (:class:`DaaParams`), the step loop keeps a
 :class:`DaaMonitor`: at every instant (the start, then after each step) each UAS
-(the DAA ownship) evaluates every other active aircraft with DO-365B alerting
+(the DAA ownship; with ``ownships = "all"`` every aircraft) evaluates every other active
+aircraft with DO-365B alerting
 (:mod:`hasim.saa.alerting`), the state gets each ownship's alert level
 (``AircraftState.alert``: the most severe over its intruders; -1 for the other
 aircraft), and the monitor accumulates per ownship the seconds at each level, the
@@ -67,6 +68,9 @@ class DaaParams:
         projection: ``"local"`` or ``"daidalus"`` (module doc).
         log_range_m: pairs within this horizontal range get rows in the DAA table, m.
         table: keep the DAA table at all (the summary figures are kept either way).
+        ownships: who monitors: ``"uas"`` (DO-365's DAA ownships) or ``"all"`` (every
+            aircraft, manned ones too: loss of DAA well clear between any two aircraft,
+            the DO-365 volume as a separation standard beside the LoS cylinder).
     """
 
     alerting: AlertingParams = field(default_factory=lambda: DO_365B_NO_SUM)
@@ -74,6 +78,7 @@ class DaaParams:
     projection: Literal["local", "daidalus"] = "local"
     log_range_m: float = 50.0 * NM
     table: bool = True
+    ownships: Literal["uas", "all"] = "uas"
 
 
 LOG_COLUMNS: tuple[str, ...] = (
@@ -94,7 +99,8 @@ class DaaMonitor:
     ) -> None:
         self.params, self.dt_s, self.player = params, dt_s, player
         real = state.active if player is None else state.active | player.tr.tracked
-        own = real & (state.kind == UAS)  # (tracks that start later are real aircraft too)
+        # (tracks that start later are real aircraft too)
+        own = real if params.ownships == "all" else real & (state.kind == UAS)
         ww, ii = np.nonzero(own)
         n = state.n_aircraft
         jj = np.tile(np.arange(n), ww.size)

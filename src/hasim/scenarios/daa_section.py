@@ -63,6 +63,10 @@ class DaaConfig(StrictModel):
         50.0, gt=0, le=1000, description="Pairs within this range are written to daa.parquet, nm."
     )
     table: bool = Field(True, description="Write daa.parquet (the per-pair alerting table).")
+    ownships: Literal["uas", "all"] = Field(
+        "uas",
+        description='Who monitors: the UAS (DO-365) or "all" aircraft (LoWC between any two).',
+    )
     levels: list[DaaLevelConfig] | None = Field(
         None, min_length=1, max_length=8, description='"custom": the alert levels, 1 first.'
     )
@@ -104,4 +108,7 @@ def daa_params(daa: DaaConfig) -> DaaParams:
             Alerter("custom", levels), daa.lookahead_s, daa.m, daa.n,
             daa.hysteresis_time_s, daa.persistence_time_s,
         )  # fmt: skip
-    return DaaParams(alerting, daa.alerting, daa.projection, nm_to_m(daa.log_range_nm), daa.table)
+    return DaaParams(
+        alerting, daa.alerting, daa.projection, nm_to_m(daa.log_range_nm), daa.table,
+        daa.ownships,
+    )  # fmt: skip
