@@ -412,3 +412,47 @@ def test_ownships_all_measures_well_clear_between_manned_aircraft() -> None:
     assert np.allclose(res.final_state.pos[0], pos[-1], atol=1e-6)  # they did fly straight
     assert np.array_equal(res.daa.lowc_s[0], expect)
     assert res.daa.lowc_s[0, 0] == res.daa.lowc_s[0, 1] > 0  # the pair's two views agree
+
+
+def test_encounter_study_measures_loss_of_well_clear() -> None:
+    """``well_clear``: each case gains ``lowc`` (DO-365 DAA well clear lost at some
+    instant). For L0vL0 both aircraft fly their straight lines, so it is the instants
+    where the corrective volume holds between the lines while both fly (an independent
+    count); an avoiding level-1 pilot loses well clear far less often."""
+    from hasim.geometry.wellclear import wcv
+    from hasim.saa.alerting import DO_365B_NO_SUM
+    from hasim.scenarios.encounters import generate_encounters
+    from hasim.studies.encounters.study import run_case
+
+    enc = generate_encounters(400, np.random.default_rng(5))
+    duration = 300.0
+    out = run_case(enc, 10.0, "L0vL0", duration, 5, well_clear=True)
+    assert out.lowc is not None and out.lowc.shape == (400,)
+    p0, v0 = enc.state.pos, enc.state.vel  # (W, 2, 3)
+    leg = enc.plan.final_target()[..., :2] - enc.plan.start[..., :2]
+    t_end = np.linalg.norm(leg, axis=-1) / np.hypot(v0[..., 0], v0[..., 1])  # (W, 2)
+    t = np.arange(0.0, duration + 1.0)
+    rel = (p0[:, 1] - p0[:, 0])[:, None] + t[None, :, None] * (v0[:, 1] - v0[:, 0])[:, None]
+    inside = wcv(rel, np.broadcast_to((v0[:, 1] - v0[:, 0])[:, None], rel.shape),
+                 DO_365B_NO_SUM.alerter.levels[1].volume)  # fmt: skip
+    flying = t[None, :] < t_end.min(axis=1)[:, None]
+    expect = (inside & flying).any(axis=1)
+    assert expect.sum() > 10 and np.array_equal(out.lowc, expect)
+    assert out.los.all()  # every random encounter is a conflict at 5 nm
+    avoid = run_case(enc, 10.0, "L1vL0", duration, 5, well_clear=True)
+    assert avoid.lowc is not None and avoid.lowc.sum() < out.lowc.sum() / 2
+    assert run_case(enc, 10.0, "L0vL0", duration, 5).lowc is None  # off by default
+
+
+def test_encounters_cli_well_clear_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["encounters", "--n", "60", "--horizons", "10", "--pairings", "L0vL0,L1vL0"]
+    code, out, _ = cli([*args, "--well-clear", "--out", str(tmp_path / "wc")], capsys)
+    assert code == 0 and "LoWC" in out
+    res = json.loads((tmp_path / "wc" / "summary.json").read_text())["results"]["10"]
+    for row in res.values():
+        assert 0.0 <= row["lowc_rate"] <= 1.0 and row["lowc_count"] == round(row["lowc_rate"] * 60)
+    assert cli([*args, "--out", str(tmp_path / "plain")], capsys)[0] == 0
+    plain = json.loads((tmp_path / "plain" / "summary.json").read_text())["results"]["10"]
+    assert all("lowc_rate" not in row for row in plain.values())
+    for p in ("L0vL0", "L1vL0"):  # the option changes nothing else
+        assert {k: v for k, v in res[p].items() if not k.startswith("lowc")} == plain[p]

@@ -5,6 +5,7 @@
     hasim encounters [--n 5000] [--horizons 5,7.5,10]
         [--pairings L1vL0,L2vL1,L1vL1,L2vL2,D1vL1,D2vL2,L0vL0] [--seed S] [--out DIR]
         [--t-cpa-s 90-150] [--min-range-nm 12] [--workers N] [--write-docs] [--docs-dir docs]
+        [--well-clear]
     hasim results-doc [--paper DIR] [--encounters DIR] [--scripted DIR] [--docs-dir docs]
 
 ``encounters`` writes ``DIR/summary.json`` (deterministic: same seed, same bytes),
@@ -82,8 +83,9 @@ def _generator(t_cpa_s: str, min_range_nm: float) -> EncounterParams:
 
 
 def _config(
-    n: int, horizons: str, pairings: str, seed: int, workers: int, params: EncounterParams
-) -> EncounterStudyConfig:
+    n: int, horizons: str, pairings: str, seed: int, workers: int, params: EncounterParams,
+    well_clear: bool = False,
+) -> EncounterStudyConfig:  # fmt: skip
     from hasim.scenarios.fields import check_pilot_horizon_nm
     from hasim.scenarios.limits import ascii_float
 
@@ -99,8 +101,9 @@ def _config(
     try:
         ps = tuple(parse_pairing(p).name for p in _items("--pairings", pairings))
         return EncounterStudyConfig(
-            n=n, horizons_nm=hs, pairings=ps, seed=seed, workers=workers, encounter_params=params
-        )
+            n=n, horizons_nm=hs, pairings=ps, seed=seed, workers=workers, encounter_params=params,
+            well_clear=well_clear,
+        )  # fmt: skip
     except ValueError as exc:
         raise UserError(str(exc)) from None
 
@@ -129,9 +132,17 @@ def encounters_command(
     ] = 12.0,
     write_docs: WriteDocsOption = False,
     docs_dir: DocsDirOption = DOCS_DIR,
+    well_clear: Annotated[
+        bool,
+        typer.Option(
+            "--well-clear",
+            help="Also measure loss of DO-365 DAA well clear (lowc_rate per case; docs/daa.md).",
+        ),
+    ] = False,
 ) -> None:
     """The single-encounter study (paper Fig. 5): LoS rates with the difficult share."""
-    cfg = _config(n, horizons, pairings, seed, workers, _generator(t_cpa_s, min_range_nm))
+    gen = _generator(t_cpa_s, min_range_nm)
+    cfg = _config(n, horizons, pairings, seed, workers, gen, well_clear)
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a directory")
     from hasim.io.atomic import check_can_create
@@ -167,6 +178,7 @@ def encounters_command(
         labels = ", ".join(f"{k} {100 * (v['rate'] or 0):.1f}%" for k, v in by.items())
         rates = ", ".join(
             f"{p} {100 * (r['los_rate'] or 0):.1f}%"
+            + (f" (LoWC {100 * (r['lowc_rate'] or 0):.1f}%)" if "lowc_rate" in r else "")
             for p, r in summary["results"][f"{h:g}"].items()
         )
         console.print(

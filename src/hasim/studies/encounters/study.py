@@ -38,6 +38,7 @@ from hasim.geometry.track import track_offsets
 from hasim.kernels import auto_kernels
 from hasim.pilots.base import PilotPolicy, PilotSet
 from hasim.pilots.registry import PilotSpec
+from hasim.saa.daa import DaaParams
 from hasim.scenarios.encounters import EncounterParams, EncounterSet, generate_encounters
 from hasim.sim.engine import simulate
 from hasim.sim.params import SimParams
@@ -181,6 +182,9 @@ class EncounterStudyConfig:
         workers: parallel processes over the (horizon, pairing) cases (joblib/loky); 1
             runs in this process. The result does not depend on it.
         encounter_params: distributions of the encounters (DESIGN 8.1 defaults).
+        well_clear: also measure loss of DO-365 DAA well clear between the two aircraft
+            (``[daa] ownships = "all"``, the corrective level's volume, docs/daa.md): each
+            case gains ``lowc_rate`` beside its LoS rate (beyond the paper).
     """
 
     n: int = 5000
@@ -190,6 +194,7 @@ class EncounterStudyConfig:
     post_cpa_s: float = DEFAULT_POST_CPA_S
     workers: int = 1
     encounter_params: EncounterParams = field(default_factory=EncounterParams)
+    well_clear: bool = False
 
     def __post_init__(self) -> None:
         if self.n < 1:
@@ -226,6 +231,8 @@ class CaseOutcome:
         final_cross_offset_m: its signed cross-track offset at the end, m.
         wall_s: wall time of the batch (policy loading included), s.
         sim_timings_s: the engine's time split, s.
+        lowc: loss of DO-365 DAA well clear between the two aircraft at some instant
+            (None: not measured, ``well_clear`` off).
     """
 
     horizon_nm: float
@@ -240,6 +247,7 @@ class CaseOutcome:
     final_cross_offset_m: FloatArray
     wall_s: float
     sim_timings_s: dict[str, float] = field(compare=False)
+    lowc: BoolArray | None = None
 
 
 @dataclass(frozen=True)
@@ -306,6 +314,7 @@ def run_case(
     seed: int,
     factory: PilotFactory | None = None,
     progress: Callable[[int, int], None] | None = None,
+    well_clear: bool = False,
 ) -> CaseOutcome:
     """One (horizon, pairing) batch: every encounter of ``enc`` in one simulation.
 
@@ -317,6 +326,7 @@ def run_case(
         seed: the study seed (the batch's generator: :func:`sim_seed`).
         factory: pilot factory (default: the registry).
         progress: the engine's ``(steps_done, n_steps)`` callback.
+        well_clear: also measure loss of DAA well clear (:class:`EncounterStudyConfig`).
     """
     t0 = time.perf_counter()
     w = enc.state.n_worlds
@@ -326,7 +336,8 @@ def run_case(
     state = enc.state.replace(level=np.tile(np.array([levels], np.int8), (w, 1)))
     steps = round(duration_s / SimParams().dt_s)
     kernels = auto_kernels(w * enc.state.n_aircraft * steps)  # the same bits either way
-    params = SimParams(duration_s=duration_s, saa_equipped="none", kernels=kernels)
+    daa = DaaParams(ownships="all", table=False) if well_clear else None
+    params = SimParams(duration_s=duration_s, saa_equipped="none", kernels=kernels, daa=daa)
     rng = np.random.default_rng(sim_seed(seed, pairing, horizon_nm))
     res = simulate(state, enc.plan, params, pilots, rng, progress=progress)
     m = res.metrics
@@ -346,6 +357,7 @@ def run_case(
         final_cross_offset_m=trk.cross,
         wall_s=time.perf_counter() - t0,
         sim_timings_s=dict(res.timings_s),
+        lowc=None if res.daa is None else res.daa.lowc_events[:, 0] > 0,
     )
 
 
@@ -358,7 +370,9 @@ def _case_task(
 ) -> CaseOutcome:
     """Worker entry point: regenerate the (bit-identical) encounters and run one case."""
     cfg, h, pairing, duration, factory = item
-    return run_case(_encounters(cfg), h, pairing, duration, cfg.seed, factory)
+    return run_case(
+        _encounters(cfg), h, pairing, duration, cfg.seed, factory, well_clear=cfg.well_clear
+    )
 
 
 def run_encounter_study(
@@ -421,7 +435,9 @@ def run_encounter_study(
     else:
         for h, p in todo:
             steps = (lambda d, t: tick("steps", d, t)) if progress is not None else None
-            cases[(h, p)] = run_case(enc, h, p, duration, cfg.seed, pilot_factory, steps)
+            cases[(h, p)] = run_case(
+                enc, h, p, duration, cfg.seed, pilot_factory, steps, cfg.well_clear
+            )
             tick("cases", len(cases), len(todo))
     ordered = {key: cases[key] for key in todo}
     for (h, p), out in ordered.items():

@@ -95,7 +95,12 @@ def _case_summary(
     bs = [*sim_seed(seed, out.pairing, out.horizon_nm)]
     mh = _mean(m_to_nm(out.min_h_m), [*bs, 1])
     mv = _mean(m_to_ft(out.min_v_m), [*bs, 2])
+    wc: dict[str, Any] = {}
+    if out.lowc is not None:  # the DO-365 well clear, beyond the paper (docs/daa.md)
+        lw = _rate(out.lowc)
+        wc = {"lowc_count": lw["count"], "lowc_rate": lw["rate"], "lowc_rate_ci95": lw["ci95"]}
     return {
+        **wc,
         "n": int(los.size),
         "los_count": all_["count"],
         "los_rate": all_["rate"],
