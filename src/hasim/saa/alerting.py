@@ -45,7 +45,9 @@ __all__ = [
     "Alerter",
     "AlertingParams",
     "alert_series",
+    "level_intervals",
     "raw_alert_levels",
+    "raw_levels",
 ]
 
 Region = Literal["NONE", "FAR", "MID", "NEAR"]
@@ -133,23 +135,41 @@ DO_365B_NO_SUM = AlertingParams()
 hysteresis 5 s, persistence 4 s)."""
 
 
-def raw_alert_levels(
-    s: FloatArray, v: FloatArray, params: AlertingParams, last: IntArray | None = None
+def level_intervals(
+    s: FloatArray, v: FloatArray, params: AlertingParams
+) -> list[tuple[FloatArray, FloatArray]]:
+    """Each alert level's interval of violation within the look-ahead, (t_in, t_out) of
+    :func:`~hasim.geometry.wellclear.wcv_interval`, level 1 first: (P,) arrays each."""
+    return [wcv_interval(s, v, lvl.volume, params.lookahead_s) for lvl in params.alerter.levels]
+
+
+def raw_levels(
+    intervals: list[tuple[FloatArray, FloatArray]],
+    params: AlertingParams,
+    last: IntArray | None = None,
 ) -> IntArray:
-    """Raw alert level of each pair (module doc, 1): (P,) from (P, 3) relative states.
+    """Raw alert level of each pair (module doc, 1) from its :func:`level_intervals`.
 
     ``last``: each pair's alert at the previous instant (its level uses the early
     alerting time); None: none.
     """
-    out = np.zeros(s.shape[:-1], np.int64)
+    out = np.zeros(intervals[0][0].shape, np.int64)
     prev = np.full(out.shape, -1, np.int64) if last is None else np.asarray(last)
     for k in range(len(params.alerter.levels), 0, -1):
         lvl = params.alerter.levels[k - 1]
-        t_in, t_out = wcv_interval(s, v, lvl.volume, params.lookahead_s)
+        t_in, t_out = intervals[k - 1]
         t_alert = np.where(prev == k, lvl.early_alerting_time_s, lvl.alerting_time_s)
         hit = (t_in < t_out) & (t_in < t_alert) & (out == 0)
         out = np.where(hit, k, out)
     return out
+
+
+def raw_alert_levels(
+    s: FloatArray, v: FloatArray, params: AlertingParams, last: IntArray | None = None
+) -> IntArray:
+    """Raw alert level of each pair (module doc, 1): (P,) from (P, 3) relative states
+    (:func:`raw_levels` of :func:`level_intervals`)."""
+    return raw_levels(level_intervals(s, v, params), params, last)
 
 
 class AlertHysteresis:

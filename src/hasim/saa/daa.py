@@ -34,14 +34,15 @@ from hasim.geometry.frames import (
     great_circle_destination,
     latlon_to_tangent_orthographic,
 )
-from hasim.geometry.wellclear import horizontal_miss_distance, tau_mod, wcv, wcv_interval
+from hasim.geometry.wellclear import horizontal_miss_distance, tau_mod, wcv
 from hasim.saa.alerting import (
     DO_365B_NO_SUM,
     DWC_NON_COOP,
     DWC_PHASE_II,
     AlertHysteresis,
     AlertingParams,
-    raw_alert_levels,
+    level_intervals,
+    raw_levels,
 )
 from hasim.types import BoolArray, FloatArray, IntArray
 from hasim.units import NM
@@ -142,7 +143,8 @@ class DaaMonitor:
         w, i, j = self.w, self.i, self.j
         act = state.active[w, i] & state.active[w, j]
         s, v = self._relative(state)
-        raw = np.where(act, raw_alert_levels(s, v, p, self.last), 0)
+        intervals = level_intervals(s, v, p)  # once: the raw level and the table use them
+        raw = np.where(act, raw_levels(intervals, p, self.last), 0)
         alert = np.where(act, self.hyst.update(raw, state.t), 0)
         self.last = alert
         per_ac = np.where(self.own & state.active, 0, -1).astype(np.int64)
@@ -157,7 +159,7 @@ class DaaMonitor:
             np.minimum.at(self.lowc_min_v, (lw, li), np.abs(ls[:, 2]))
         self._accumulate(state.t, per_ac, lowc)
         if self.params.table:
-            self._log(state.t, s, v, act, raw, alert, lowc_pair)
+            self._log(state.t, s, v, intervals, act, raw, alert, lowc_pair)
         return state.replace(alert=per_ac.astype(np.int8))
 
     def _accumulate(self, t: float, per_ac: IntArray, lowc: BoolArray) -> None:
@@ -173,7 +175,8 @@ class DaaMonitor:
         self._in_lowc = lowc
 
     def _log(
-        self, t: float, s: FloatArray, v: FloatArray, act: BoolArray, raw: IntArray,
+        self, t: float, s: FloatArray, v: FloatArray,
+        intervals: list[tuple[FloatArray, FloatArray]], act: BoolArray, raw: IntArray,
         alert: IntArray, lowc: BoolArray,
     ) -> None:  # fmt: skip
         p = self.params.alerting
@@ -184,8 +187,8 @@ class DaaMonitor:
         s, v = s[sel], v[sel]
         ttv = []
         for k in range(3):
-            if k < len(p.alerter.levels):
-                t_in, t_out = wcv_interval(s, v, p.alerter.levels[k].volume, p.lookahead_s)
+            if k < len(intervals):
+                t_in, t_out = intervals[k][0][sel], intervals[k][1][sel]
                 ttv.append(np.where(t_in < t_out, t_in, np.inf))
             else:
                 ttv.append(np.full(sel.size, np.nan))
