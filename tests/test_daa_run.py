@@ -108,8 +108,7 @@ def test_recorded_tracks_are_flown_exactly(oracle: Path, tmp_path: Path, capsys:
     from hasim.scenarios.daa_file import import_daa
 
     cfg, rep = import_daa(oracle / "C1_0_120.daa")
-    assert rep.imported == rep.aircraft_in_source and cfg.daa is not None
-    built = build_scenario(cfg)
+    assert rep.imported == rep.aircraft_in_source == ["Ownship", "Intruder"] and cfg.daa is not None
     run = tmp_path / "c1"
     scen = tmp_path / "c1.toml"
     assert cli(["import", "daa", str(oracle / "C1_0_120.daa"), "--out", str(scen)], capsys)[0] == 0
@@ -124,7 +123,6 @@ def test_recorded_tracks_are_flown_exactly(oracle: Path, tmp_path: Path, capsys:
         assert np.abs(column(traj, "lat_deg")[mine] - rows[: mine.sum(), 1]).max() < 1e-9
         assert np.abs(column(traj, "lon_deg")[mine] - rows[: mine.sum(), 2]).max() < 1e-9
         assert np.abs(column(traj, "alt_ft")[mine] - rows[: mine.sum(), 3]).max() < 1e-6
-    assert len(built.ids) == 2
 
 
 def test_a_track_is_open_loop_among_resolving_traffic() -> None:

@@ -177,7 +177,7 @@ def test_same_seed_same_observations() -> None:
     a = rollout(7, 1, n_intruders=2)
     b = rollout(7, 1, n_intruders=2)
     assert a == b and len(a) > 10
-    assert rollout(8, 1, n_intruders=2)[0] != a[0] or rollout(8, 1, n_intruders=2) != a
+    assert rollout(8, 1, n_intruders=2) != a  # (the reset observations alone may agree)
     env = parallel_env()
     first, _ = env.reset(seed=3)
     env.reset()  # goes on from the seeded generator: another encounter

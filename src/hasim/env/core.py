@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -104,6 +105,13 @@ class EnvConfig:
         if self.kernels not in (None, "numpy", "compiled"):
             raise ValueError(f"env: kernels must be 'numpy' or 'compiled', got {self.kernels!r}")
 
+    @property
+    def source(self) -> Literal["encounter", "airspace", "file"]:
+        """What :attr:`scenario` names: the built-in encounter or airspace, or a file."""
+        if isinstance(self.scenario, str) and self.scenario in ("encounter", "airspace"):
+            return "encounter" if self.scenario == "encounter" else "airspace"
+        return "file"
+
 
 class GivenActions:
     """A :class:`~hasim.pilots.base.PilotPolicy` that plays the actions it is given.
@@ -164,10 +172,7 @@ class EnvCore:
         self.obs_params = obs_params_for(config.horizon_nm)
         self.reward_params = RewardParams()
         self._file: ScenarioConfig | None = None
-        if isinstance(config.scenario, ScenarioConfig) or config.scenario not in (
-            "encounter",
-            "airspace",
-        ):
+        if config.source == "file":
             self._file = load_file(config.scenario)
         self._others: PilotPolicy | None = None
         if config.others is not None:
@@ -184,7 +189,7 @@ class EnvCore:
 
     def _scene(self, seed: int | None) -> Scene:
         cfg = self.config
-        if cfg.scenario == "encounter" and self._file is None:
+        if cfg.source == "encounter":
             return encounter_scene(
                 self._rng, cfg.n_intruders, cfg.tail_s, cfg.encounter, cfg.kernels
             )
@@ -219,7 +224,7 @@ class EnvCore:
         if want == "manned":
             return np.flatnonzero(manned)
         if want == "own":
-            if self.config.scenario != "encounter" or self._file is not None:
+            if self.config.source != "encounter":
                 raise ValueError("env: agents='own' is the encounter's ownship only")
             return np.array([0], np.int64)
         names = [want] if isinstance(want, str) else list(want)
@@ -266,8 +271,8 @@ class EnvCore:
     @property
     def run(self) -> Stepper:
         """The engine run of the episode (after :meth:`reset`)."""
-        if self._run is None:
-            raise RuntimeError("env: call reset() before step()")
+        self.require_episode()
+        assert self._run is not None
         return self._run
 
     def _observe(self) -> Observation:
@@ -288,6 +293,11 @@ class EnvCore:
     def time_over(self) -> bool:
         """The episode's simulated time is over."""
         return self.run.k >= self.run.n_steps
+
+    def require_episode(self) -> None:
+        """Raise ``RuntimeError`` when no episode has been started (:meth:`reset`)."""
+        if self._run is None:
+            raise RuntimeError("env: call reset() before step()")
 
     def step(self, actions: IntArray | Sequence[int]) -> StepOut:
         """Play one decision period with the agents' ``actions`` (A,) (module doc).

@@ -82,7 +82,7 @@ class HasimParallelEnv(ParallelEnv[str, FloatArray, int]):
     ]:
         """One decision period; every live agent needs an action (0..4)."""
         if not self.agents:
-            self.core.run  # noqa: B018 (no episode yet: "call reset()")
+            self.core.require_episode()
             raise RuntimeError("env: the episode is over; call reset()")
         live = list(self.agents)
         missing = [a for a in live if a not in actions]

@@ -22,14 +22,13 @@ draws from. The three sources:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
-from hasim.dynamics.state import MANNED, AircraftState, FlightPlan
+from hasim.dynamics.state import AircraftState, FlightPlan
 from hasim.pilots.base import PilotPolicy
 from hasim.scenarios.encounters import EncounterParams, generate_encounters
 from hasim.scenarios.schema import ScenarioConfig
@@ -68,11 +67,6 @@ class Scene:
     run_seed: int | None = None
 
 
-def _episode_s(t_end_s: float, period_s: float) -> float:
-    """Whole decision periods covering ``t_end_s`` plus one decision (``run_pair``'s rule)."""
-    return (math.ceil(t_end_s / period_s) + 1) * period_s
-
-
 def encounter_scene(
     rng: np.random.Generator,
     n_intruders: int,
@@ -82,10 +76,10 @@ def encounter_scene(
 ) -> Scene:
     """A random encounter from ``rng`` (module doc); every aircraft level-0 until assigned."""
     from hasim.pilots.level0 import Level0
+    from hasim.pilots.training.env import episode_duration_s
 
     enc = generate_encounters(1, rng, params, n_intruders=n_intruders)
-    base = SimParams(saa_equipped="none")
-    duration = _episode_s(float(enc.t_cpa_s.max()) + tail_s, base.decision_period_s)
+    duration = episode_duration_s(enc.t_cpa_s + tail_s, SimParams(saa_equipped="none"))
     sim = SimParams(
         saa_equipped="none",
         duration_s=duration,
@@ -143,9 +137,3 @@ def file_scene(cfg: ScenarioConfig, rng: np.random.Generator, kernels: Kernels |
         built.pilots.assignment,
         rng,
     )
-
-
-def manned_slots(scene: Scene) -> IntArray:
-    """Slots of the manned aircraft, in slot order."""
-    out: IntArray = np.flatnonzero(scene.state.kind[0] == MANNED)
-    return out

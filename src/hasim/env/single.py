@@ -34,7 +34,7 @@ class HasimSingleAgentEnv(gym.Env[NDArray[Any], np.int64]):
 
     def __init__(self, config: EnvConfig, agent: str | None = None) -> None:
         if agent is None:
-            agent = "own" if _is_encounter(config) else _first_manned(config)
+            agent = "own" if config.source == "encounter" else _first_manned(config)
         config = dataclasses.replace(config, agents=(agent,))
         self.core = EnvCore(config)
         self.agent = self.core.preview_agents()[0]
@@ -59,10 +59,6 @@ class HasimSingleAgentEnv(gym.Env[NDArray[Any], np.int64]):
         term = bool(out.terminated[0])
         trunc = bool(out.truncated[0]) and not term
         return out.obs[0].copy(), float(out.reward[0]), term, trunc, infos_of(out, 0)
-
-
-def _is_encounter(config: EnvConfig) -> bool:
-    return isinstance(config.scenario, str) and config.scenario == "encounter"
 
 
 def _first_manned(config: EnvConfig) -> str:

@@ -53,6 +53,7 @@ __all__ = [
     "Transitions",
     "boltzmann_select",
     "encounter_batch",
+    "episode_duration_s",
     "epsilon_select",
     "los_worlds",
     "run_episodes",
@@ -284,8 +285,9 @@ class ExploringRecorder:
         )
 
 
-def _duration(t_end: FloatArray, sim: SimParams) -> float:
-    """Whole decision periods covering the last ``t_end`` plus one decision."""
+def episode_duration_s(t_end: FloatArray, sim: SimParams) -> float:
+    """Whole decision periods covering the last ``t_end`` plus one decision, s (the
+    length of training and validation episodes; the RL environment's encounters too)."""
     per = sim.decision_period_s
     return float((np.ceil(float(np.max(t_end, initial=0.0)) / per) + 1) * per)
 
@@ -304,7 +306,7 @@ def run_episodes(
     base = SimParams(saa_equipped="none") if sim is None else sim
     params = SimParams(
         **{f: getattr(base, f) for f in base.__dataclass_fields__ if f != "duration_s"},
-        duration_s=_duration(recorder.t_end, base),
+        duration_s=episode_duration_s(recorder.t_end, base),
     )
     assign = np.ones(enc.state.active.shape, np.int64)
     assign[:, recorder.slot] = 0
@@ -347,7 +349,7 @@ def run_pair(
     base = SimParams(saa_equipped="none") if sim is None else sim
     params = SimParams(
         **{f: getattr(base, f) for f in base.__dataclass_fields__ if f != "duration_s"},
-        duration_s=_duration(enc.t_cpa_s + tail_s, base),
+        duration_s=episode_duration_s(enc.t_cpa_s + tail_s, base),
     )
     if other is None or other is own:
         pilots = PilotSet((own,), np.zeros(enc.state.active.shape, np.int64))

@@ -32,6 +32,7 @@ from typing import Any, Literal
 
 from hasim.stats import FigureStats, mean_interval, paired_sd, seeds_for_difference
 from hasim.studies.airspace.levels import Mode
+from hasim.studies.airspace.summary import DAA_FIGURES
 
 __all__ = [
     "ALL_CLAIMS",
@@ -103,15 +104,9 @@ SUMMARY_FIGURES: tuple[str, ...] = (
     "enc_los",
 )
 """Figures reported per (mode, resolver) in the study's ``summary.json``."""
-DAA_FIGURES: tuple[str, ...] = (
-    "daa_lowc_s_uas",
-    "daa_lowc_events_uas",
-    "daa_alerted_uas",
-    "daa_warning_s_uas",
-    "daa_mean_alert_lead_s_uas",
-)
-"""DO-365 figures (:data:`hasim.studies.airspace.summary.DAA_FIGURES`), reported beside
-:data:`SUMMARY_FIGURES` when the study runs with ``daa.alerting`` set (docs/daa.md)."""
+# DAA_FIGURES (re-exported from hasim.studies.airspace.summary, where the runs write them):
+# the DO-365 figures, reported beside SUMMARY_FIGURES when the study runs with
+# ``daa.alerting`` set (docs/daa.md)
 Verdict = Literal["holds", "does not hold", "inconclusive"]
 
 
