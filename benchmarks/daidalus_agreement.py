@@ -1,10 +1,12 @@
-"""hasim's DO-365 well clear and alerting against DAIDALUS v2.0.4 on H1, per quantity.
+"""hasim's DO-365 well clear, alerting and bands against DAIDALUS v2.0.4 on H1, per quantity.
 
 Reads ``../shared/oracles/daidalus`` (H1.daa, DaidalusqAlerting-no_sum.csv,
-DO_365B_no_SUM.conf), projects the states as DAIDALUS does (tests/test_daidalus_oracle.py),
-and prints, for each quantity of the CSV that hasim computes, the seconds that agree to
-the printed precision (6 decimals: |difference| < 1e-6) and the largest difference
-(docs/daa.md)::
+DaidalusBatch-no_sum.out, DO_365B_no_SUM.conf), projects the states as DAIDALUS does
+(tests/test_daidalus_oracle.py), and prints, for each quantity of the CSV that hasim
+computes, the seconds that agree to the printed precision (6 decimals: |difference| <
+1e-6) and the largest difference; then, per band family of the batch output, the seconds
+whose band pieces (edges to 1e-5 and regions), resolutions, current region and preferred
+side agree, and the seconds that differ (docs/daa.md)::
 
     python benchmarks/daidalus_agreement.py [--oracle ../shared/oracles/daidalus]
 """
@@ -24,7 +26,12 @@ from hasim.geometry.wellclear import horizontal_miss_distance, tau_mod, wcv_inte
 from hasim.saa.alerting import alert_series  # noqa: E402
 from hasim.saa.daidalus_conf import load_daidalus_conf  # noqa: E402
 from hasim.units import NM  # noqa: E402
-from test_daidalus_oracle import H1  # noqa: E402  (the projection DAIDALUS uses)
+from daidalus_batch import FAMILIES, read_batch, same_pieces, same_value  # noqa: E402
+from hasim.saa.bands import DO_365B_BANDS  # noqa: E402
+from hasim.saa.bands_filter import BandsTracker  # noqa: E402
+from hasim.saa.bands_regions import REGIONS  # noqa: E402
+from hasim.saa.daa_bands import FAMILY_UNITS  # noqa: E402
+from test_daidalus_oracle import H1, daidalus_state  # noqa: E402  (DAIDALUS's projection)
 from test_wellclear import csv_column  # noqa: E402
 
 
@@ -62,6 +69,40 @@ def main() -> None:
     for name, ours, gold in rows:
         n_ok, worst = agree(ours, gold)
         print(f"{name:30s} {n_ok:4d}/{h1.n} agree   largest difference {worst:.3g}")
+    bands(args.oracle, h1, level.astype(np.int64))
+
+
+def bands(oracle: Path, h1: H1, alerts: np.ndarray) -> None:
+    """Band pieces, resolutions, current region and preferred side per family."""
+    gold = read_batch(oracle / "DaidalusBatch-no_sum.out")
+    r, v = h1.relative()
+    _, vo = daidalus_state(h1.lat0, h1.lon0, *h1.args[0])
+    vo3 = np.concatenate([vo, np.zeros((h1.n, 1))], 1)
+    tracker = BandsTracker(load_daidalus_conf(oracle / "DO_365B_no_SUM.conf"), DO_365B_BANDS)
+    ok: dict[str, dict[str, list[int]]] = {f: {} for f in FAMILIES}
+    for n in range(h1.n):
+        last = alerts[n - 1 : n] if n else None
+        out = tracker.step(float(h1.t[n]), vo3[n], r[n][None], (vo3[n] + v[n])[None], last)
+        for f, b in out.items():
+            k = FAMILY_UNITS[f][1]
+            g = gold[n][f]
+            pieces = [(lo * k, hi * k, REGIONS[o]) for lo, hi, o in b.colors]
+            circ = f == "hdir"
+            checks = {
+                "band regions": same_pieces(pieces, g.pieces),
+                "resolutions": same_value(b.low * k, g.low, circ)
+                and same_value(b.up * k, g.up, circ),
+                "current region": REGIONS[b.current] == g.current,
+                "preferred side": b.up_preferred == g.up_preferred,
+            }
+            for name, good in checks.items():
+                ok[f].setdefault(name, [])
+                if not good:
+                    ok[f][name].append(n)
+    for f, per in ok.items():
+        for name, bad in per.items():
+            where = f"   differ at {bad}" if bad else ""
+            print(f"{f:4s} {name:26s} {h1.n - len(bad):4d}/{h1.n} agree{where}")
 
 
 if __name__ == "__main__":

@@ -215,7 +215,7 @@ def test_daa_run_is_deterministic(oracle: Path, h1_run: Path, tmp_path: Path, ca
     again = tmp_path / "again"
     shutil.copy(h1_run / "config.toml", tmp_path / "cfg.toml")
     assert cli(["run", str(tmp_path / "cfg.toml"), "--out", str(again)], capsys)[0] == 0
-    for name in ("daa.parquet", "trajectories.parquet"):  # the same bits
+    for name in ("daa.parquet", "daa_bands.parquet", "trajectories.parquet"):  # same bits
         assert (again / name).read_bytes() == (h1_run / name).read_bytes()
 
 

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 __all__ = [
     "FPM",
     "FT",
+    "G0",
     "KM",
     "KT",
     "NM",
@@ -50,6 +51,8 @@ FPM: float = 0.3048 / 60.0
 """One foot per minute in metres per second."""
 KM: float = 1000.0
 """One kilometre in metres."""
+G0: float = 9.80665
+"""Standard gravity, m/s^2 (load factors given in g: DAIDALUS's ``0.25 [G]``)."""
 
 T = TypeVar("T", float, NDArray[np.float64])
 

@@ -23,8 +23,9 @@ import pyarrow.parquet as pq
 
 from hasim.io.atomic import atomic_write_bytes
 from hasim.saa.daa import DaaMonitor
+from hasim.saa.daa_bands import BandsLog
 
-__all__ = ["daa_summary", "write_daa_table"]
+__all__ = ["daa_summary", "write_bands_table", "write_daa_table"]
 
 
 def _t(x: float) -> float | None:
@@ -84,6 +85,25 @@ def write_daa_table(mon: DaaMonitor, ids: Sequence[str], path: Path) -> None:
             cols[name] = pa.array(values.astype(bool))
         else:
             cols[name] = pa.array(values.astype(np.float64))
+    sink = pa.BufferOutputStream()
+    pq.write_table(pa.table(cols), sink)
+    atomic_write_bytes(path, sink.getvalue().to_pybytes())
+
+
+def write_bands_table(log: BandsLog, ids: Sequence[str], path: Path) -> None:
+    """``daa_bands.parquet`` (atomically): the bands rows (:data:`hasim.saa.daa_bands.
+    BANDS_COLUMNS`) with the ownship slots as ids."""
+    tab = log.table()
+    cols: dict[str, Any] = {}
+    for name, values in tab.items():
+        if name == "ownship":
+            cols[name] = pa.array([ids[int(k)] for k in values], pa.string())
+        elif name == "world":
+            cols[name] = pa.array(values, pa.int32())
+        elif name in ("family", "unit", "region", "current_region", "preferred"):
+            cols[name] = pa.array(values, pa.string())
+        else:
+            cols[name] = pa.array(values, pa.float64())
     sink = pa.BufferOutputStream()
     pq.write_table(pa.table(cols), sink)
     atomic_write_bytes(path, sink.getvalue().to_pybytes())

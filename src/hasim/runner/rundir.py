@@ -3,7 +3,8 @@
 :func:`run_scenario` writes ``DIR/config.toml`` (the resolved config, every default filled),
 ``DIR/summary.json`` (the run's summary with the scenario name, seed and hasim
 version) and ``DIR/trajectories.parquet``; a scenario with ``[daa]`` also writes
-``DIR/daa.parquet`` (the DO-365 alerting table, :mod:`hasim.runner.daa_out`) and a
+``DIR/daa.parquet`` (the DO-365 alerting table, :mod:`hasim.runner.daa_out`; with
+``bands = true`` also ``DIR/daa_bands.parquet``, the guidance bands) and a
 ``daa`` block in the summary. Everything is validated before anything
 is written; the files are produced in a temporary sibling directory and moved into
 place only when the run has finished (:func:`hasim.io.atomic.atomic_dir`), so a
@@ -28,6 +29,7 @@ from hasim.scenarios.tomlw import resolved_config_toml
 
 __all__ = [
     "CONFIG_FILE",
+    "DAA_BANDS_FILE",
     "DAA_FILE",
     "SUMMARY_FILE",
     "TRAJECTORIES_FILE",
@@ -40,6 +42,7 @@ CONFIG_FILE = "config.toml"
 SUMMARY_FILE = "summary.json"
 TRAJECTORIES_FILE = "trajectories.parquet"
 DAA_FILE = "daa.parquet"
+DAA_BANDS_FILE = "daa_bands.parquet"
 
 
 def summary_json(summary: dict[str, Any]) -> str:
@@ -151,11 +154,13 @@ def run_scenario(
                 **result.summary(built.ids),
             }
             if result.daa is not None:
-                from hasim.runner.daa_out import daa_summary, write_daa_table
+                from hasim.runner.daa_out import daa_summary, write_bands_table, write_daa_table
 
                 summary["daa"] = daa_summary(result.daa, built.ids, result.daa_world)
                 if result.daa.params.table:
                     write_daa_table(result.daa, built.ids, tmp / DAA_FILE)
+                if result.daa.bands is not None:
+                    write_bands_table(result.daa.bands, built.ids, tmp / DAA_BANDS_FILE)
             (tmp / SUMMARY_FILE).write_text(summary_json(summary), encoding="utf-8")
     except (FileExistsError, NotADirectoryError, PermissionError) as exc:
         raise UserError(f"--out {out}: {exc.strerror or exc}") from None

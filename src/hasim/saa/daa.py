@@ -44,6 +44,7 @@ from hasim.saa.alerting import (
     level_intervals,
     raw_levels,
 )
+from hasim.saa.daa_bands import BandsLog
 from hasim.types import BoolArray, FloatArray, IntArray
 from hasim.units import NM
 
@@ -72,6 +73,8 @@ class DaaParams:
         ownships: who monitors: ``"uas"`` (DO-365's DAA ownships) or ``"all"`` (every
             aircraft, manned ones too: loss of DAA well clear between any two aircraft,
             the DO-365 volume as a separation standard beside the LoS cylinder).
+        bands: compute each ownship's guidance bands every instant
+            (:mod:`hasim.saa.daa_bands`, ``daa_bands.parquet``).
     """
 
     alerting: AlertingParams = field(default_factory=lambda: DO_365B_NO_SUM)
@@ -80,6 +83,7 @@ class DaaParams:
     log_range_m: float = 50.0 * NM
     table: bool = True
     ownships: Literal["uas", "all"] = "uas"
+    bands: bool = False
 
 
 LOG_COLUMNS: tuple[str, ...] = (
@@ -122,30 +126,37 @@ class DaaMonitor:
         self.lowc_min_v = np.full(shape, np.inf)
         self._in_lowc = np.zeros(shape, bool)
         self.rows: list[list[np.ndarray]] = []
+        self.bands = BandsLog(params.alerting) if params.bands else None
 
-    def _relative(self, state: AircraftState) -> tuple[FloatArray, FloatArray]:
+    def _relative(self, state: AircraftState) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Relative position, velocity and the ownship's velocity per pair (frame of
+        the module doc)."""
         w, i, j = self.w, self.i, self.j
         s = state.pos[w, j] - state.pos[w, i]
         v = state.vel[w, j] - state.vel[w, i]
+        vo = state.vel[w, i]
         if self.params.projection != "daidalus" or self.player is None:
-            return s, v
+            return s, v, vo
         tracked = self.player.tr.tracked
         both = tracked[w, i] & tracked[w, j]
         if not both.any():
-            return s, v
+            return s, v, vo
         geo, venu = self.player.geodetic(state.t)
-        gs, gv = _daidalus_relative(geo[w, i], venu[w, i], geo[w, j], venu[w, j])
-        return np.where(both[:, None], gs, s), np.where(both[:, None], gv, v)
+        gs, gv, gvo = _daidalus_relative(geo[w, i], venu[w, i], geo[w, j], venu[w, j])
+        b = both[:, None]
+        return np.where(b, gs, s), np.where(b, gv, v), np.where(b, gvo, vo)
 
     def update(self, state: AircraftState) -> AircraftState:
         """The state with each ownship's alert level at ``state.t``; accumulates."""
         p = self.params.alerting
         w, i, j = self.w, self.i, self.j
         act = state.active[w, i] & state.active[w, j]
-        s, v = self._relative(state)
+        s, v, v_own = self._relative(state)
         intervals = level_intervals(s, v, p)  # once: the raw level and the table use them
         raw = np.where(act, raw_levels(intervals, p, self.last), 0)
         alert = np.where(act, self.hyst.update(raw, state.t), 0)
+        if self.bands is not None:
+            self.bands.update(state.t, w, i, s, v, v_own, act, self.own & state.active, self.last)
         self.last = alert
         per_ac = np.where(self.own & state.active, 0, -1).astype(np.int64)
         np.maximum.at(per_ac, (w, i), np.where(act, alert, -1))
@@ -215,8 +226,9 @@ class DaaMonitor:
 
 def _daidalus_relative(
     geo_o: FloatArray, venu_o: FloatArray, geo_i: FloatArray, venu_i: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Relative position and velocity (intruder minus ownship) in DAIDALUS's frame."""
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Relative position and velocity (intruder minus ownship) and the ownship's velocity
+    in DAIDALUS's frame (tangent at the ownship)."""
     r = DAIDALUS_EARTH_RADIUS_M
     lat0, lon0 = geo_o[:, 0], geo_o[:, 1]
 
@@ -232,4 +244,4 @@ def _daidalus_relative(
 
     po, vo = project(geo_o, venu_o)
     pi, vi = project(geo_i, venu_i)
-    return pi - po, vi - vo
+    return pi - po, vi - vo, vo

@@ -182,7 +182,7 @@ def import_daa(path: str | Path, *, name: str | None = None) -> tuple[ScenarioCo
     data = cfg.model_dump(mode="json", exclude_none=True)
     data["sim"] = {**data["sim"], "dt_s": 1.0, "record_every_s": 1.0}
     data["saa"] = {"equipped": "none"}
-    data["daa"] = {"alerting": "DO_365B_no_SUM", "projection": "daidalus"}
+    data["daa"] = {"alerting": "DO_365B_no_SUM", "projection": "daidalus", "bands": True}
     from hasim.scenarios.loader import parse_scenario
 
     return parse_scenario(data, src), rep

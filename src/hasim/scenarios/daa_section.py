@@ -67,6 +67,13 @@ class DaaConfig(StrictModel):
         "uas",
         description='Who monitors: the UAS (DO-365) or "all" aircraft (LoWC between any two).',
     )
+    bands: bool = Field(
+        False,
+        description=(
+            "Compute each ownship's DAA guidance bands every instant (daa_bands.parquet; "
+            "the DO_365B_no_SUM bands parameters)."
+        ),
+    )
     levels: list[DaaLevelConfig] | None = Field(
         None, min_length=1, max_length=8, description='"custom": the alert levels, 1 first.'
     )
@@ -110,5 +117,5 @@ def daa_params(daa: DaaConfig) -> DaaParams:
         )  # fmt: skip
     return DaaParams(
         alerting, daa.alerting, daa.projection, nm_to_m(daa.log_range_nm), daa.table,
-        daa.ownships,
+        daa.ownships, daa.bands,
     )  # fmt: skip
