@@ -22,15 +22,15 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 
+from daidalus_batch import FAMILIES, read_batch, same_pieces, same_value  # noqa: E402
 from hasim.geometry.wellclear import horizontal_miss_distance, tau_mod, wcv_interval  # noqa: E402
 from hasim.saa.alerting import alert_series  # noqa: E402
-from hasim.saa.daidalus_conf import load_daidalus_conf  # noqa: E402
-from hasim.units import NM  # noqa: E402
-from daidalus_batch import FAMILIES, read_batch, same_pieces, same_value  # noqa: E402
 from hasim.saa.bands import DO_365B_BANDS  # noqa: E402
 from hasim.saa.bands_filter import BandsTracker  # noqa: E402
 from hasim.saa.bands_regions import REGIONS  # noqa: E402
 from hasim.saa.daa_bands import FAMILY_UNITS  # noqa: E402
+from hasim.saa.daidalus_conf import load_daidalus_conf  # noqa: E402
+from hasim.units import NM  # noqa: E402
 from test_daidalus_oracle import H1, daidalus_state  # noqa: E402  (DAIDALUS's projection)
 from test_wellclear import csv_column  # noqa: E402
 

@@ -151,7 +151,7 @@ def test_manifest_has_every_stage(paper_dir: Path) -> None:
     # the quick sweep: the preset, then the look-ahead and the UAS count changed alone
     assert m["stages"]["sensitivity"]["configurations"] == 3
     assert m["stages"]["sensitivity"]["runs"] == 3 * 2 * 3 * 1
-    assert m["stages"]["daa"]["runs"] == 2 * 3 * 1  # DO-365 extension: SAA1, 2 seeds
+    assert m["stages"]["daa"]["runs"] == 2 * 3 * 2  # DO-365: SAA1 and daa_bands, 2 seeds
     assert m["environment"]["code_version"]["hasim"]
     assert m["report_missing_figures"] == []
 
@@ -201,9 +201,11 @@ def test_results_doc_from_the_paper_dir(paper_dir: Path, tmp_path: Path) -> None
     daa = _load(paper_dir / "daa" / "summary.json")
     assert daa["base_config"]["daa"]["alerting"] == "DO_365B_no_SUM"
     assert "*Beyond the paper.*" in text
+    assert {g["resolver"] for g in daa["groups"]} == {"fasano", "daa_bands"}
     for g in daa["groups"]:
         lowc = g["figures"]["daa_lowc_s_uas"]
-        assert f"| {g['mode']} | SAA1 | " in text and lowc["n"] == 2
+        label = "SAA1" if g["resolver"] == "fasano" else "daa_bands"
+        assert f"| {g['mode']} | {label} | " in text and lowc["n"] == 2
     for link in re.findall(r"\]\((figures/[^)]+)\)", text):
         assert (docs / link).is_file(), link
     assert (docs / "figures" / "sensitivity.png").read_bytes() == (

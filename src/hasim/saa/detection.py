@@ -42,7 +42,7 @@ import numpy as np
 
 from hasim.geometry.cpa import sphere_entry_exit
 from hasim.saa.base import Resolver, SaaParams, _norm, from_sphere_space, to_sphere_space
-from hasim.saa.envelope import Envelope, feasible_command
+from hasim.saa.envelope import Envelope, clip_to_envelope, feasible_command
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
@@ -292,7 +292,9 @@ def resolve_chosen(
             chosen intruder) or else the current one.
         resolver: already adapted to sphere space (:func:`sense_and_avoid` does it).
         params: the SAA parameters.
-        envelope: optional velocity envelope (module docstring, step 4).
+        envelope: optional velocity envelope (module docstring, step 4). A resolver
+            with ``own_volumes = True`` (``daa_bands``: it resolves against the DO-365
+            volumes, not the ellipsoid) is only clipped to it.
         compiled: the envelope's grid choice by the compiled loop (same choice).
 
     Returns:
@@ -309,11 +311,13 @@ def resolve_chosen(
     base = np.where(use_plan[:, None], plan_s[cw, ci], vel_s[cw, ci])
     v_res = resolver.resolve(r, base, v_int, params.hold_radius_m, np.asarray(speed)[cw, ci])
     v_real = from_sphere_space(v_res, k)
-    if envelope is not None:
+    if envelope is not None and not getattr(resolver, "own_volumes", False):
         v_real = feasible_command(
             v_real, r, v_int, k, params.hold_radius_m, params.lookahead_s,
             envelope.take((cw, ci)), compiled=compiled,
         )  # fmt: skip
+    elif envelope is not None:  # a resolver judged on its own volumes: clipped only
+        v_real = clip_to_envelope(v_real, envelope.take((cw, ci)))
     v_cmd.reshape(-1, 3)[cw * n_n + ci] = v_real
     return v_cmd
 

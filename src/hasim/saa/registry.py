@@ -1,4 +1,4 @@
-"""Resolver registry: ``saa = "fasano" | "mujumdar" | "mvp" | object`` (DESIGN 5)."""
+"""Resolver registry: ``saa = "fasano" | "mujumdar" | "mvp" | "daa_bands" | object`` (DESIGN 5)."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import inspect
 from typing import Any
 
 from hasim.saa.base import Resolver, SaaParams
+from hasim.saa.daa_resolver import DaaBands
 from hasim.saa.fasano import Fasano
 from hasim.saa.mujumdar import Mujumdar
 from hasim.saa.mvp import MVP
@@ -18,12 +19,13 @@ __all__ = [
     "resolver_from_params",
 ]
 
-_FACTORIES: dict[str, type[Fasano] | type[Mujumdar] | type[MVP]] = {
+_FACTORIES: dict[str, type[Fasano] | type[Mujumdar] | type[MVP] | type[DaaBands]] = {
     "fasano": Fasano,
     "saa1": Fasano,
     "mujumdar": Mujumdar,
     "saa2": Mujumdar,
     "mvp": MVP,
+    "daa_bands": DaaBands,
 }
 
 KNOWN_RESOLVERS: tuple[str, ...] = tuple(_FACTORIES)
@@ -32,7 +34,8 @@ KNOWN_RESOLVERS: tuple[str, ...] = tuple(_FACTORIES)
 SHARED_KEYS: frozenset[str] = frozenset({"mode", "z_scale", "lookahead_s"})
 """Configuration-wide keywords that :func:`get_resolver` passes only to the resolvers
 whose constructor takes them (``mode``/``z_scale``: Mujumdar, ``lookahead_s``: MVP), so a
-caller may pass e.g. ``mode=params.mujumdar_mode`` whatever the resolver."""
+caller may pass e.g. ``mode=params.mujumdar_mode`` whatever the resolver (``z_scale``
+also reaches DaaBands)."""
 
 
 def known_resolvers() -> tuple[str, ...]:
@@ -45,7 +48,8 @@ def get_resolver(name_or_obj: str | Resolver, **kw: Any) -> Resolver:
 
     Args:
         name_or_obj: ``"fasano"`` (alias ``"saa1"``), ``"mujumdar"`` (``"saa2"``),
-            ``"mvp"``, or any object implementing :class:`Resolver` (returned as is).
+            ``"mvp"``, ``"daa_bands"`` (:mod:`hasim.saa.daa_resolver`), or any object
+            implementing :class:`Resolver` (returned as is).
         **kw: constructor arguments (e.g. ``mode="absolute"`` for Mujumdar). Keys in
             :data:`SHARED_KEYS` are dropped for resolvers that do not take them; any
             other keyword a constructor does not take raises ``TypeError``.
@@ -58,7 +62,8 @@ def get_resolver(name_or_obj: str | Resolver, **kw: Any) -> Resolver:
         key = name_or_obj.strip().lower()
         if key not in _FACTORIES:
             raise ValueError(
-                f"unknown SAA resolver {name_or_obj!r}; known: fasano (saa1), mujumdar (saa2), mvp"
+                f"unknown SAA resolver {name_or_obj!r}; "
+                "known: fasano (saa1), mujumdar (saa2), mvp, daa_bands"
             )
         cls = _FACTORIES[key]
         accepted = set(inspect.signature(cls).parameters)

@@ -17,8 +17,8 @@ Stages, each in its own subdirectory of the output directory (DESIGN 9, 11; issu
    preset, one parameter at a time (UAS look-ahead, zone radius, UAS count; SAA1 and
    SAA2, 10 seeds; :mod:`hasim.studies.responsibility.sensitivity`).
 7. ``daa/``: beyond the paper, the interaction preset with DO-365B alerting of the UAS
-   (``daa.alerting``; SAA1, 10 held-out seeds): loss of DAA well clear and alerts per
-   mode (:mod:`hasim.studies.responsibility.daa_table`; docs/daa.md).
+   (``daa.alerting``; SAA1 and the ``daa_bands`` resolver, 10 held-out seeds): loss of
+   DAA well clear and alerts per mode (:mod:`hasim.studies.responsibility.daa_table`; docs/daa.md).
 8. ``replays/``: an interactive replay page (:mod:`hasim.viz.replay`) of the airspace
    run and of every scripted run.
 9. ``report.html`` (:mod:`hasim.studies.paper.report`) and ``paper.json``: the plan, the code
@@ -129,7 +129,7 @@ class PaperPlan:
         default_factory=lambda: dict(_SENSITIVITY)
     )
     daa_seeds: tuple[int, ...] = tuple(range(1000, 1010))
-    daa_resolvers: tuple[str, ...] = ("fasano",)
+    daa_resolvers: tuple[str, ...] = ("fasano", "daa_bands")
     replay_max_frames: int = 1800
     n_jobs: int | None = None
     encounter_workers: int = 1

@@ -15,7 +15,7 @@ from hasim.stats import FigureStats
 from hasim.studies.responsibility.claims import DAA_FIGURES, resolver_label
 from hasim.studies.responsibility.report import fmt_stats
 
-__all__ = ["DAA_LABELS", "daa_markdown"]
+__all__ = ["CONTEXT_LABELS", "DAA_LABELS", "daa_markdown"]
 
 DAA_LABELS: dict[str, str] = {
     "daa_lowc_s_uas": "loss of DAA well clear, s",
@@ -25,6 +25,14 @@ DAA_LABELS: dict[str, str] = {
     "daa_mean_alert_lead_s_uas": "alert lead time, s",
 }
 """Column titles of :data:`DAA_FIGURES` (per run, summed over the UAS)."""
+
+CONTEXT_LABELS: dict[str, str] = {
+    "los_events_manned_uas": "manned-UAS LoS events (5 nm / 1000 ft)",
+    "mean_deviation_nm_uas": "UAS mean deviation, nm",
+}
+"""The paper's figures shown beside them: the separation the DO-365 volume does not
+protect, and how much the UAS manoeuvre (the ``daa_bands`` resolver acts on the DO-365
+volumes only)."""
 
 
 def daa_markdown(summary: Mapping[str, Any], heading: str) -> str:
@@ -42,13 +50,16 @@ def daa_markdown(summary: Mapping[str, Any], heading: str) -> str:
         "checked against DAIDALUS in docs/daa.md) against every other aircraft; per run, "
         f"summed over the UAS, mean [95% interval] over seeds {span}.",
         "",
-        "| Mode | Resolver | " + " | ".join(DAA_LABELS[f] for f in DAA_FIGURES) + " |",
-        "|" + "---|" * (2 + len(DAA_FIGURES)),
+        "| Mode | Resolver | "
+        + " | ".join([*(DAA_LABELS[f] for f in DAA_FIGURES), *CONTEXT_LABELS.values()])
+        + " |",
+        "|" + "---|" * (2 + len(DAA_FIGURES) + len(CONTEXT_LABELS)),
     ]
     for g in summary.get("groups", []):
         figs = g.get("figures", {})
         cells = [
-            fmt_stats(FigureStats.from_doc(figs[f])) if f in figs else "n/a" for f in DAA_FIGURES
+            fmt_stats(FigureStats.from_doc(figs[f])) if f in figs else "n/a"
+            for f in (*DAA_FIGURES, *CONTEXT_LABELS)
         ]
         lines.append(
             f"| {g['mode']} | {resolver_label(g['resolver'])} | " + " | ".join(cells) + " |"
