@@ -211,3 +211,55 @@ def test_bands_params_are_validated() -> None:
         BandsParams(step_hdir_rad=0.0)
     with pytest.raises(ValueError, match="ca_factor"):
         BandsParams(ca_factor=1.0)
+
+
+def test_bands_parameters_from_daidalus_conf_and_toml(tmp_path: Path) -> None:
+    """DO_365B_no_SUM.conf's bands keys give the shipped defaults exactly; bad values are
+    one-line errors naming the key; the [daa] kinematics reach the run's bands."""
+    from hasim.io import UserError
+    from hasim.saa.daidalus_conf import load_bands_conf, parse_bands_conf
+    from hasim.scenarios.daa_section import DaaConfig, daa_params
+
+    if not SHARED.is_dir():
+        pytest.skip("shared/ is not beside the checkout")
+    conf = SHARED / "oracles" / "daidalus" / "DO_365B_no_SUM.conf"
+    assert load_bands_conf(conf) == DO_365B_BANDS
+    text = conf.read_text()
+    with pytest.raises(UserError, match="recovery_hdir, _hs, _vs"):
+        parse_bands_conf(text.replace("recovery_hs = true", "recovery_hs = false"))
+    with pytest.raises(UserError, match="ca_bands: not true or false"):
+        parse_bands_conf(text.replace("ca_bands = true", "ca_bands = maybe"))
+    with pytest.raises(UserError, match=r"turn_rate: unknown unit \[rpm\]"):
+        parse_bands_conf(text.replace("turn_rate = 3.0 [deg/s]", "turn_rate = 3.0 [rpm]"))
+    with pytest.raises(UserError, match="missing key step_hs"):
+        parse_bands_conf(text.replace("step_hs = 5.0 [knot]", ""))
+    p = daa_params(DaaConfig(bands=True, turn_rate_deg_s=1.5, vertical_accel_g=0.5)).bands_params
+    assert p.turn_rate_rps == pytest.approx(np.radians(1.5))
+    assert p.vertical_accel_mps2 == pytest.approx(0.5 * 9.80665)
+    assert p.horizontal_accel_mps2 == DO_365B_BANDS.horizontal_accel_mps2
+    assert daa_params(DaaConfig(bands=True)).bands_params == DO_365B_BANDS
+
+
+def test_a_slower_turn_widens_the_direction_bands(h1_bands: dict[str, Any], tmp_path: Path) -> None:
+    """[daa] turn_rate_deg_s = 1 on H1: the run's direction band around the ownship's
+    heading at 150 s is wider than with DAIDALUS's 3 deg/s (the turn escapes later)."""
+    oracle = SHARED / "oracles" / "daidalus"
+    scen, run = tmp_path / "h1.toml", tmp_path / "run"
+    with pytest.raises(SystemExit):
+        main(["import", "daa", str(oracle / "H1.daa"), "--out", str(scen)])
+    text = scen.read_text()
+    assert "bands = true" in text and "turn_rate_deg_s = 3.0" in text
+    scen.write_text(text.replace("turn_rate_deg_s = 3.0", "turn_rate_deg_s = 1.0"))
+    with pytest.raises(SystemExit) as info:
+        main(["run", str(scen), "--out", str(run)])
+    assert (info.value.code or 0) == 0
+    slow = _per_second(pq.read_table(run / "daa_bands.parquet").to_pydict())
+    fast = _per_second(h1_bands["tab"])
+
+    def conflict_width(pieces: list[tuple[float, float, str]]) -> float:
+        return sum(hi - lo for lo, hi, r in pieces if r in ("MID", "NEAR"))
+
+    assert conflict_width(slow[(150, "hdir")]["pieces"]) > conflict_width(
+        fast[(150, "hdir")]["pieces"]
+    )
+    assert slow[(150, "vs")]["pieces"] == fast[(150, "vs")]["pieces"]  # only turns change

@@ -44,6 +44,7 @@ from hasim.saa.alerting import (
     level_intervals,
     raw_levels,
 )
+from hasim.saa.bands import DO_365B_BANDS, BandsParams
 from hasim.saa.daa_bands import BandsLog
 from hasim.types import BoolArray, FloatArray, IntArray
 from hasim.units import NM
@@ -75,6 +76,7 @@ class DaaParams:
             the DO-365 volume as a separation standard beside the LoS cylinder).
         bands: compute each ownship's guidance bands every instant
             (:mod:`hasim.saa.daa_bands`, ``daa_bands.parquet``).
+        bands_params: their parameters (DAIDALUS's DO_365B_no_SUM ones by default).
     """
 
     alerting: AlertingParams = field(default_factory=lambda: DO_365B_NO_SUM)
@@ -84,6 +86,7 @@ class DaaParams:
     table: bool = True
     ownships: Literal["uas", "all"] = "uas"
     bands: bool = False
+    bands_params: BandsParams = DO_365B_BANDS
 
 
 LOG_COLUMNS: tuple[str, ...] = (
@@ -126,7 +129,7 @@ class DaaMonitor:
         self.lowc_min_v = np.full(shape, np.inf)
         self._in_lowc = np.zeros(shape, bool)
         self.rows: list[list[np.ndarray]] = []
-        self.bands = BandsLog(params.alerting) if params.bands else None
+        self.bands = BandsLog(params.alerting, params.bands_params) if params.bands else None
 
     def _relative(self, state: AircraftState) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Relative position, velocity and the ownship's velocity per pair (frame of

@@ -9,6 +9,7 @@ persistence fields, DAIDALUS's names in SI-with-unit form.
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 from pydantic import Field, model_validator
@@ -74,6 +75,15 @@ class DaaConfig(StrictModel):
             "the DO_365B_no_SUM bands parameters)."
         ),
     )
+    turn_rate_deg_s: float = Field(
+        3.0, gt=0, le=30, description="Bands: the ownship's turn rate, deg/s."
+    )
+    horizontal_accel_mps2: float = Field(
+        2.0, gt=0, le=20, description="Bands: horizontal acceleration, m/s^2."
+    )
+    vertical_accel_g: float = Field(
+        0.25, gt=0, le=2, description="Bands: vertical acceleration, g."
+    )
     levels: list[DaaLevelConfig] | None = Field(
         None, min_length=1, max_length=8, description='"custom": the alert levels, 1 first.'
     )
@@ -115,7 +125,18 @@ def daa_params(daa: DaaConfig) -> DaaParams:
             Alerter("custom", levels), daa.lookahead_s, daa.m, daa.n,
             daa.hysteresis_time_s, daa.persistence_time_s,
         )  # fmt: skip
+    from dataclasses import replace
+
+    from hasim.saa.bands import DO_365B_BANDS
+    from hasim.units import G0
+
+    kinematics = replace(
+        DO_365B_BANDS,
+        turn_rate_rps=math.radians(daa.turn_rate_deg_s),
+        horizontal_accel_mps2=daa.horizontal_accel_mps2,
+        vertical_accel_mps2=daa.vertical_accel_g * G0,
+    )
     return DaaParams(
         alerting, daa.alerting, daa.projection, nm_to_m(daa.log_range_nm), daa.table,
-        daa.ownships, daa.bands,
+        daa.ownships, daa.bands, kinematics,
     )  # fmt: skip
