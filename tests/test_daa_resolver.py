@@ -53,11 +53,19 @@ def test_turns_to_the_nearest_clear_direction(ahead_nm: float, clear: str) -> No
     assert _region_of(v_own, r, v_int, inner) in ("MID", "NEAR")
 
 
-def test_keeps_its_velocity_without_bands() -> None:
-    v_own = np.array([[30.0, 100.0, -2.0]])
-    far = np.array([[0.0, 40.0 * NM, 2000.0 * FT]])
-    out = DaaBands().resolve(far, v_own, np.array([[0.0, -150.0, 0.0]]), 1.0, np.ones(1))
-    assert np.array_equal(out, v_own)
+def test_keeps_its_velocity_without_a_corrective_conflict() -> None:
+    res = DaaBands()
+    v_own = np.array([[30.0, 100.0, -2.0], [0.0, 100.0, 0.0], [0.0, 100.0, 0.0]])
+    r = np.array([
+        [0.0, 40.0 * NM, 2000.0 * FT],  # far: no alert volume within its time
+        [0.1 * NM, 7.0 * NM, 0.0],  # the corrective volume in 48 s (< 55 s)
+        [0.1 * NM, 7.0 * NM, 600.0 * FT],  # the same 600 ft above: outside ZTHR 450 ft
+    ])  # fmt: skip
+    v_int = np.array([[0.0, -150.0, 0.0]] * 3)
+    assert res.corrective(r, v_own, v_int).tolist() == [False, True, False]
+    out = res.resolve(r, v_own, v_int, 1.0, np.ones(3))
+    assert np.array_equal(out[[0, 2]], v_own[[0, 2]])  # bit for bit
+    assert not np.array_equal(out[1], v_own[1])
 
 
 def test_selectable_like_the_other_resolvers() -> None:

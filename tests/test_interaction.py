@@ -259,7 +259,8 @@ def test_presets() -> None:
     from hasim.scenarios.schema import SaaConfig
 
     saa = preset_config("interaction")["saa"]
-    assert saa == {"lookahead_s": 10.0, "zone_horizontal_nm": 6.5, "zone_vertical_ft": 1800.0}
+    assert saa == {"lookahead_s": 7.0, "zone_horizontal_nm": 6.5, "zone_vertical_ft": 1800.0}
+    assert preset_config("interaction")["traffic"] == {"uas": {"count": 30}}
     # the stated zone is the SAA's default (the paper's): only the look-ahead differs
     default = SaaConfig()
     assert (default.zone_horizontal_nm, default.zone_vertical_ft) == (6.5, 1800.0)

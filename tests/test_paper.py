@@ -274,3 +274,21 @@ def test_markdown_blocks() -> None:
 
 def test_table_needs_separator_row() -> None:
     assert markdown_to_html("| a | b |\n| c |", _no_image) == "<p>| a | b | | c |</p>"
+
+
+def test_paper_seeds_option(capsys: Any) -> None:
+    """``--seeds N``: N seeds for the responsibility (0..N-1) and interaction (3000..)
+    studies, the other stages unchanged; fewer than 2 is refused (exit 2, no traceback)."""
+    from hasim.studies.paper.run import paper_plan
+
+    plan, base = paper_plan(seeds=100), paper_plan()
+    assert plan.responsibility_seeds == tuple(range(100))
+    assert plan.interaction_seeds == tuple(range(3000, 3100))
+    assert (
+        base.interaction_seeds == tuple(range(3000, 3030)) and len(base.responsibility_seeds) == 30
+    )
+    assert (plan.sensitivity_seeds, plan.daa_seeds) == (base.sensitivity_seeds, base.daa_seeds)
+    with pytest.raises(ValueError, match="seeds must be >= 2"):
+        paper_plan(seeds=1)
+    assert _run(["paper", "--seeds", "1", "--out", "x"]) == 2
+    assert "Traceback" not in capsys.readouterr().err

@@ -448,25 +448,25 @@ def test_one_at_a_time_varies_each_path_around_the_base() -> None:
 
     base = study_base_config(None, quick=True, pilots="level0", preset="interaction")
     look, uas = base["saa"]["lookahead_s"], base["traffic"]["uas"]["count"]
-    assert (look, uas) == (10.0, 3)
-    sets = {"saa.lookahead_s": [20.0, 10.0, 60.0], "traffic.uas.count": [10]}
+    assert (look, uas) == (7.0, 30)
+    sets = {"saa.lookahead_s": [20.0, 7.0, 60.0], "traffic.uas.count": [10]}
     plan = plan_responsibility(base, [0], ["shared"], ["fasano"], sets=sets, one_at_a_time=True)
     labels = [{k: v for k, v in r.params.items() if "." in k} for r in plan.runs]
-    # the base first, then each path alone (the base's own 10.0 is not repeated)
+    # the base first, then each path alone (the base's own 7.0 is not repeated)
     assert labels == [
-        {"saa.lookahead_s": 10.0, "traffic.uas.count": 3},
-        {"saa.lookahead_s": 20.0, "traffic.uas.count": 3},
-        {"saa.lookahead_s": 60.0, "traffic.uas.count": 3},
-        {"saa.lookahead_s": 10.0, "traffic.uas.count": 10},
+        {"saa.lookahead_s": 7.0, "traffic.uas.count": 30},
+        {"saa.lookahead_s": 20.0, "traffic.uas.count": 30},
+        {"saa.lookahead_s": 60.0, "traffic.uas.count": 30},
+        {"saa.lookahead_s": 7.0, "traffic.uas.count": 10},
     ]
     cfgs = [json.loads(r.config_json) for r in plan.runs]
     assert [(c["saa"]["lookahead_s"], c["traffic"]["uas"]["count"]) for c in cfgs] == [
-        (10.0, 3), (20.0, 3), (60.0, 3), (10.0, 10)
+        (7.0, 30), (20.0, 30), (60.0, 30), (7.0, 10)
     ]  # fmt: skip
     # the base configuration's runs are the plain study's runs (same ids)
     plain = plan_responsibility(base, [0], ["shared"], ["fasano"])
     assert plan.runs[0].run_id == plain.runs[0].run_id
-    assert plan.sets["saa.lookahead_s"][0] == 10.0 and plan.sets["traffic.uas.count"][0] == 3
+    assert plan.sets["saa.lookahead_s"][0] == 7.0 and plan.sets["traffic.uas.count"][0] == 30
     product = plan_responsibility(base, [0], ["shared"], ["fasano"], sets=sets)
     assert len(product.runs) == 3 * 1
     assert oat_combos({"a": {"b": 1}}, ["a.b"], [[1, 2, 2]]) == [(1,), (2,)]

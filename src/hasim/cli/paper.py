@@ -1,4 +1,4 @@
-"""``hasim paper [--out DIR] [--quick] [--n-jobs N] [--write-docs [--docs-dir docs]]``.
+"""``hasim paper [--out DIR] [--quick] [--n-jobs N] [--seeds N] [--write-docs [--docs-dir docs]]``.
 
 Reproduces the paper into a report.
 
@@ -72,6 +72,15 @@ def paper_command(
         int | None,
         typer.Option("--n-jobs", "-j", min=1, help="Local workers (default: all cores)."),
     ] = None,
+    seeds: Annotated[
+        int | None,
+        typer.Option(
+            "--seeds",
+            min=2,
+            help="Seeds of the responsibility and interaction studies (default 30: 0-29 and "
+            "3000-3029; e.g. 100 for the figures at 100 seeds).",
+        ),
+    ] = None,
     write_docs: WriteDocsOption = False,
     docs_dir: DocsDirOption = DOCS_DIR,
 ) -> None:
@@ -84,7 +93,8 @@ def paper_command(
     bars = _Bars(err, console)
     command = shlex.join(["hasim", *sys.argv[1:]]) if sys.argv else "hasim paper"
     try:
-        report = run_paper(out, paper_plan(quick, n_jobs), progress=bars, command=command)
+        plan = paper_plan(quick, n_jobs, seeds)
+        report = run_paper(out, plan, progress=bars, command=command)
     except SweepAborted as exc:
         bars.stop()
         raise fail(f"{exc} (rerun the same command to resume)", EXIT_ABORTED) from None

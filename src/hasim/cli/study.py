@@ -101,8 +101,8 @@ def responsibility_command(
     preset: Annotated[
         str | None,
         typer.Option(
-            help="A shipped base config: paper (the default) or interaction (UAS look 10 s "
-            "ahead); --config fields override it."
+            help="A shipped base config: paper (the default) or interaction (30 UAS looking "
+            "7 s ahead); --config fields override it."
         ),
     ] = None,
     pilots: Annotated[

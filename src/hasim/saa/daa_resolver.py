@@ -5,14 +5,17 @@ responsibility --resolvers daa_bands``). The SAA step (:mod:`hasim.saa.detection
 it, as every resolver, for each UAS in conflict with its chosen intruder (the protected
 ellipsoid within the look-ahead); it then flies DAIDALUS's guidance for that intruder:
 
+* when the pair is in a corrective conflict (DO-365: some alert level at least as severe
+  as the corrective region, MID, has its volume violated now or within its alerting
+  time on straight lines; otherwise it keeps the velocity it starts from, without
+  computing bands);
 * the horizontal direction bands of the pair (:func:`~hasim.saa.bands_regions.raw_bands`,
   DO_365B_no_SUM parameters and alerting) about the velocity it starts from;
-* when that direction lies in a band at least as severe as the corrective region (MID),
-  it turns to the resolution on the preferred side (the nearer of the nearest clear
-  directions left and right, :func:`~hasim.saa.bands_resolution.resolutions`; a
-  RECOVERY direction counts as clear), keeping its horizontal speed and vertical rate;
-* otherwise (the direction is clear of the DO-365 volumes, or no direction is) it keeps
-  the velocity it starts from.
+* when that direction lies in a band at least as severe as MID, it turns to the
+  resolution on the preferred side (the nearer of the nearest clear directions left and
+  right, :func:`~hasim.saa.bands_resolution.resolutions`; a RECOVERY direction counts as
+  clear), keeping its horizontal speed and vertical rate;
+* otherwise (the direction is clear, or no direction is) it keeps its velocity.
 
 So a UAS with this resolver acts on the DO-365 well-clear volumes and their alerting
 times, not on the ellipsoid that triggered the call (``radius`` is not used; the
@@ -28,11 +31,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from hasim.geometry.wellclear import wcv_interval
 from hasim.saa.alerting import DO_365B_NO_SUM, AlertingParams
 from hasim.saa.bands import DO_365B_BANDS, BandsParams
 from hasim.saa.bands_regions import ORDER, raw_bands
 from hasim.saa.bands_resolution import resolutions
-from hasim.types import FloatArray
+from hasim.types import BoolArray, FloatArray
 
 __all__ = ["DaaBands"]
 
@@ -66,9 +70,23 @@ class DaaBands:
         """This resolver for sphere-space inputs scaled by ``z_scale``."""
         return DaaBands(z_scale, self.alerting, self.bands)
 
+    def corrective(self, r: FloatArray, v_own: FloatArray, v_int: FloatArray) -> BoolArray:
+        """Pairs (M,) in a corrective conflict (module doc; real space, r = intruder - own)."""
+        a = self.alerting
+        order = ("FAR", "MID", "NEAR")
+        least = order.index(self.bands.corrective_region)
+        out = np.zeros(r.shape[0], bool)
+        for lvl in a.alerter.levels:
+            if lvl.region not in order or order.index(lvl.region) < least:
+                continue
+            t_in, t_out = wcv_interval(r, v_int - v_own, lvl.volume, a.lookahead_s)
+            out |= (t_in < t_out) & (t_in < min(lvl.alerting_time_s, a.lookahead_s))
+        return out
+
     def heading_command(self, r: FloatArray, v_own: FloatArray, v_int: FloatArray) -> float:
         """The commanded compass heading, rad (real space; r = intruder - own), or NaN to
-        keep the current velocity."""
+        keep the current velocity (from the bands alone: :meth:`resolve` calls it only for
+        pairs in a corrective conflict)."""
         rb = raw_bands("hdir", v_own, r[None, :], v_int[None, :], self.alerting, self.bands)
         low, up, _, _ = resolutions(
             rb.coloring, rb.spec.own, True, ORDER[self.bands.corrective_region]
@@ -91,11 +109,11 @@ class DaaBands:
         r = np.atleast_2d(np.asarray(r, np.float64))
         v_own = np.atleast_2d(np.asarray(v_own, np.float64))
         v_int = np.atleast_2d(np.asarray(v_int, np.float64))
-        k = self.z_scale
+        unscale = np.array([1.0, 1.0, 1.0 / self.z_scale])
+        real = [x * unscale for x in (r, v_own, v_int)]
         out = v_own.copy()
-        for m in range(r.shape[0]):  # one DAIDALUS-style search per conflict
-            real = [x[m] * np.array([1.0, 1.0, 1.0 / k]) for x in (r, v_own, v_int)]
-            psi = self.heading_command(*real)
+        for m in np.flatnonzero(self.corrective(*real)):  # one bands search per conflict
+            psi = self.heading_command(real[0][m], real[1][m], real[2][m])
             if np.isnan(psi):
                 continue
             gs = float(np.hypot(v_own[m, 0], v_own[m, 1]))

@@ -11,14 +11,15 @@ Stages, each in its own subdirectory of the output directory (DESIGN 9, 11; issu
    shared responsibility, SAA1) with trajectories.
 4. ``responsibility/``: {manned, shared, uas} x {SAA1, SAA2, MVP} x 30 seeds through the
    study runner (paper Figs. 18-21; :mod:`hasim.studies.responsibility.study`). Resumable.
-5. ``interaction/``: the same study on the interaction preset (the UAS look 10 s ahead,
+5. ``interaction/``: the same study on the interaction preset (30 UAS looking 7 s ahead,
    so that pilots and UAS act in the same encounters; issue 14), 30 held-out seeds.
 6. ``sensitivity/``: the claims per SAA and traffic configuration around the interaction
    preset, one parameter at a time (UAS look-ahead, zone radius, UAS count; SAA1 and
    SAA2, 10 seeds; :mod:`hasim.studies.responsibility.sensitivity`).
-7. ``daa/``: beyond the paper, the interaction preset with DO-365B alerting of the UAS
-   (``daa.alerting``; SAA1 and the ``daa_bands`` resolver, 10 held-out seeds): loss of
-   DAA well clear and alerts per mode (:mod:`hasim.studies.responsibility.daa_table`; docs/daa.md).
+7. ``daa/``: beyond the paper, the interaction preset with 3 UAS and DO-365B alerting of
+   the UAS (``daa.alerting``; SAA1 and the ``daa_bands`` resolver, 10 held-out seeds):
+   loss of DAA well clear and alerts per mode
+   (:mod:`hasim.studies.responsibility.daa_table`; docs/daa.md).
 8. ``replays/``: an interactive replay page (:mod:`hasim.viz.replay`) of the airspace
    run and of every scripted run.
 9. ``report.html`` (:mod:`hasim.studies.paper.report`) and ``paper.json``: the plan, the code
@@ -41,7 +42,7 @@ import platform
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -76,13 +77,13 @@ STAGES: tuple[str, ...] = (
 """The stages, in the order they run (the report follows the paper's order instead)."""
 _FULL_RESOLVERS = ("fasano", "mujumdar", "mvp")
 _SENSITIVITY: dict[str, tuple[float | int, ...]] = {
-    "saa.lookahead_s": (20.0, 60.0, 120.0),
+    "saa.lookahead_s": (5.0, 10.0, 120.0),
     "saa.zone_horizontal_nm": (5.5, 8.0),
-    "traffic.uas.count": (10, 30),
+    "traffic.uas.count": (3, 10),
 }
-"""The sensitivity sweep, each path varied alone around the interaction preset (10 s,
-6.5 nm, 3 UAS): the look-ahead up to the paper's 120 s, the zone on either side of
-the paper's 6.5 nm, the issue's 3/10/30 UAS."""
+"""The sensitivity sweep, each path varied alone around the interaction preset (7 s,
+6.5 nm, 30 UAS): the look-ahead on either side of 7 s and the paper's 120 s, the zone
+on either side of the paper's 6.5 nm, the issue's 3/10/30 UAS."""
 
 
 @dataclass(frozen=True)
@@ -101,8 +102,9 @@ class PaperPlan:
         airspace_seed: seed of the Fig. 1 airspace run.
         airspace: the Fig. 1 run's :class:`~hasim.studies.airspace.run.AirspaceRunConfig`
             fields.
-        interaction_seeds: seeds of the interaction-preset study: 1000-1029, held out
-            (the preset was chosen on seeds 0-9).
+        interaction_seeds: seeds of the interaction-preset study: 3000-3029, held out
+            (the preset was chosen on seeds 0-9; 1000-1029 and 2000-2029 had been seen
+            with earlier versions of it).
         sensitivity_seeds, sensitivity_resolvers: of the sensitivity study.
         sensitivity: swept path -> values, each varied alone around the interaction
             preset.
@@ -122,7 +124,7 @@ class PaperPlan:
     airspace: dict[str, Any] = field(
         default_factory=lambda: {"mode": "shared", "resolver": "fasano", "record_every_s": 10.0}
     )
-    interaction_seeds: tuple[int, ...] = tuple(range(1000, 1030))
+    interaction_seeds: tuple[int, ...] = tuple(range(3000, 3030))
     sensitivity_seeds: tuple[int, ...] = tuple(range(1000, 1010))
     sensitivity_resolvers: tuple[str, ...] = ("fasano", "mujumdar")
     sensitivity: dict[str, tuple[float | int, ...]] = field(
@@ -135,8 +137,27 @@ class PaperPlan:
     encounter_workers: int = 1
 
 
-def paper_plan(quick: bool = False, n_jobs: int | None = None) -> PaperPlan:
-    """The paper-scale plan, or with ``quick`` the reduced one (module docstring)."""
+def paper_plan(
+    quick: bool = False, n_jobs: int | None = None, seeds: int | None = None
+) -> PaperPlan:
+    """The paper-scale plan, or with ``quick`` the reduced one (module docstring).
+
+    ``seeds``: the number of seeds of the responsibility study (0, 1, ...) and of the
+    interaction study (3000, 3001, ...), instead of 30 (2 with ``quick``).
+    """
+    plan = _plan(quick, n_jobs)
+    if seeds is None:
+        return plan
+    if seeds < 2:
+        raise ValueError(f"paper: seeds must be >= 2 (paired intervals), got {seeds}")
+    return replace(
+        plan,
+        responsibility_seeds=tuple(range(seeds)),
+        interaction_seeds=tuple(range(3000, 3000 + seeds)),
+    )
+
+
+def _plan(quick: bool, n_jobs: int | None) -> PaperPlan:
     if not quick:
         return PaperPlan(n_jobs=n_jobs, encounter_workers=n_jobs or os.cpu_count() or 1)
     from hasim.studies.responsibility.study import QUICK_DURATION_S, QUICK_SEEDS, QUICK_TRAFFIC
@@ -323,8 +344,10 @@ def _stage_sensitivity(plan: PaperPlan, out: Path, progress: PaperProgress) -> d
     )
 
 
-DAA_BASE: dict[str, Any] = {"daa": {"alerting": "DO_365B_no_SUM"}}
-"""The DO-365 stage's base config over the interaction preset."""
+DAA_BASE: dict[str, Any] = {"daa": {"alerting": "DO_365B_no_SUM"}, "traffic": {"uas": {"count": 3}}}
+"""The DO-365 stage's base config over the interaction preset: DO-365B alerting, and the
+paper's 3 UAS (with the preset's 30 the DAA monitor of every UAS against every aircraft
+costs about 36 s per 3600 s run, four times the run itself)."""
 
 
 def _stage_daa(plan: PaperPlan, out: Path, progress: PaperProgress) -> dict[str, Any]:

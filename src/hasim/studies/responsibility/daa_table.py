@@ -41,10 +41,11 @@ def daa_markdown(summary: Mapping[str, Any], heading: str) -> str:
     alerting = (base.get("daa") or {}).get("alerting", "?")
     seeds = summary.get("seeds", [])
     span = f"{min(seeds)}-{max(seeds)}" if seeds else "none"
+    n_uas = ((base.get("traffic") or {}).get("uas") or {}).get("count", 3)
     lines = [
         f"## {heading}",
         "",
-        "*Beyond the paper.* The UAS of the interaction preset (look-ahead "
+        f"*Beyond the paper.* The {n_uas} UAS of the interaction preset (look-ahead "
         f"{(base.get('saa') or {}).get('lookahead_s', 'default')} s) alert with DO-365B "
         f"(`{alerting}`: DTHR 0.66 nmi, ZTHR 450 ft, TTHR 35 s; DAIDALUS's configuration, "
         "checked against DAIDALUS in docs/daa.md) against every other aircraft; per run, "
