@@ -102,15 +102,16 @@ def test_numbers_come_from_the_studies(paper_dir: Path, report: str) -> None:
     resp = _load(paper_dir / "responsibility" / "summary.json")
     assert resp and "Responsibility study: the paper" in report
     inter = _load(paper_dir / "interaction" / "summary.json")
-    assert inter["base_config"]["saa"]["lookahead_s"] == 10.0  # the preset
-    assert "UAS sense and avoid: look-ahead 10 s" in report
+    assert inter["base_config"]["saa"]["lookahead_s"] == 7.0  # the preset
+    assert inter["base_config"]["traffic"]["uas"]["count"] == 30
+    assert "UAS sense and avoid: look-ahead 7 s" in report
     assert "UAS sense and avoid: look-ahead 120 s" in report  # the paper's configuration
     sens = _load(paper_dir / "sensitivity" / "summary.json")
     labels = [c["labels"] for c in sens["sensitivity"]]
     assert labels == [
-        {"saa.lookahead_s": 10.0, "traffic.uas.count": 3},
-        {"saa.lookahead_s": 120.0, "traffic.uas.count": 3},
-        {"saa.lookahead_s": 10.0, "traffic.uas.count": 6},
+        {"saa.lookahead_s": 7.0, "traffic.uas.count": 30},
+        {"saa.lookahead_s": 120.0, "traffic.uas.count": 30},
+        {"saa.lookahead_s": 7.0, "traffic.uas.count": 6},
     ]
     import html
 

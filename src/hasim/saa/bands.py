@@ -14,18 +14,23 @@ reference, not copied):
    that reaches ``own value +- k step``: a turn at the configured rate for
    ``k step / rate`` s (direction), a constant acceleration (speed), a constant vertical
    acceleration (vertical speed), each followed by straight flight.
-2. **Free steps** (:func:`none_intervals`): step ``k`` is free of an intruder for the
-   window ``[B, T]`` when the straight continuation from the manoeuvre's end at
-   ``t_k = k step / rate`` does not violate the volume within ``[max(B, t_k), T]`` (and,
-   with a recovery volume, none within ``[t_k, B]``); the search of a side stops at the
-   first step whose manoeuvre itself loses the volume at ``t_k`` (it cannot be flown
-   through). Runs of at least two consecutive free steps, both sides joined at step 0,
-   become the NONE intervals ``own + step [lb, ub]``.
+2. **Free steps** (:func:`none_intervals`, :class:`Window`): for an alert volume with
+   window ``[B, T]``, step ``k`` is free of an intruder when the straight continuation
+   from the manoeuvre's end at ``t_k = k step / rate`` does not violate the volume
+   within ``[max(B, t_k), t_k + T]`` (the alerting time counted from the end of the
+   manoeuvre) and, with a recovery cylinder, does not enter it within ``[t_k, t_k + B]``;
+   a recovery cylinder as the volume itself (``backed``) is tested on the
+   continuation's line extended back to now, within ``[B, t_k + T]``. The search of a
+   side stops at the first step whose end state already violates the volume (or the
+   recovery cylinder). Runs of at least two consecutive free steps, both sides joined
+   at step 0, become the NONE intervals ``own + step [lb, ub]``. These windows were
+   settled against DAIDALUS v2.0.4's output for H1 (docs/daa.md, "Guidance bands"),
+   where the sources read differ from the release that printed it.
 3. **Regions** (:mod:`hasim.saa.bands_regions`): which intruders count for a region
-   (in conflict within the alerting time: window up to the early alerting time;
-   *peripheral*, only kinematically in conflict: window up to the alerting time), the
-   intersection of their NONE sets, recovery bands once a region saturates, the colour
-   list, and DAIDALUS's M of N and persistence over time.
+   (in conflict within the alerting time: window up to the look-ahead; *peripheral*,
+   only kinematically in conflict: window up to the alerting time), the intersection of
+   their NONE sets, recovery bands once a region saturates, the colours; over time
+   (:mod:`hasim.saa.bands_filter`) DAIDALUS's M of N and persistence.
 
 Units: SI inside (m, m/s, rad); direction values are compass angles in [0, 2 pi).
 """

@@ -5,8 +5,8 @@ Step 3 of :mod:`hasim.saa.bands` (DAIDALUS v2 ``DaidalusRealBands.compute`` and
 region (NEAR, MID, FAR, most severe first) with an alert level ``k`` in the alerter:
 
 * an intruder is *in conflict* for the region when it violates level ``k``'s volume now
-  or within its alerting time on straight lines; its bands use the window up to the
-  level's early alerting time;
+  or within its alerting time (the early alerting time when ``k`` was the pair's alert
+  at the previous instant) on straight lines; its bands use the whole look-ahead;
 * otherwise it is *peripheral* when some manoeuvre of the family loses the volume within
   the alerting time; its bands use the window up to the alerting time;
 * the region's NONE set is the intersection of its intruders' NONE intervals.
