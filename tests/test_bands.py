@@ -115,6 +115,10 @@ def test_recovery_information_matches_daidalus(shared_dir: Path) -> None:
         assert rb.recovery
         assert abs(rb.recovery_time_s - gold[n][fam].recovery_time_s) < 1e-5, (n, fam)
         assert rb.nfactor == gold[n][fam].nfactor, (n, fam)
+        # DaidalusBatch's "Conflict / Peripheral Bands Aircraft" lines at these instants
+        expect = {110: ([], [0]), 150: ([0], [])}.get(n)
+        if expect is not None and fam == "hs":
+            assert (rb.conflict["MID"], rb.peripheral["MID"]) == expect, n
 
 
 def test_manoeuvres_worked_values() -> None:
@@ -196,7 +200,8 @@ def test_mirrored_intruder_mirrors_direction_bands(
                      for lo, hi, o in col)  # fmt: skip
         return [(lo, hi if hi > lo else TWO_PI, o) for lo, hi, o in out]
 
-    assert len(a["hdir"].colors) > 1  # a conflict: 2-5 nm ahead, miss < 0.66 nm
+    # a conflict (2-5 nm ahead, miss < 0.66 nm): bands somewhere, if only RECOVERY ones
+    assert any(o != ORDER["NONE"] for *_, o in a["hdir"].colors)
     got, want = b["hdir"].colors, mirrored(a["hdir"].colors)
     assert [o for *_, o in got] == [o for *_, o in want]
     assert np.allclose([x for lo, hi, _ in got for x in (lo, hi)],

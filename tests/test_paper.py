@@ -293,3 +293,14 @@ def test_paper_seeds_option(capsys: Any) -> None:
         paper_plan(seeds=1)
     assert _run(["paper", "--seeds", "1", "--out", "x"]) == 2
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_the_daa_stage_base_is_the_shipped_example() -> None:
+    """``hasim paper``'s DO-365 stage and examples/daa_study.toml (whose commands docs/daa.md
+    quotes for the same figures) hold the same base config."""
+    import tomllib
+
+    from hasim.studies.paper.run import DAA_BASE
+
+    example = Path(__file__).parents[1] / "examples" / "daa_study.toml"
+    assert tomllib.loads(example.read_text(encoding="utf-8")) == DAA_BASE

@@ -27,7 +27,7 @@ import numpy as np
 
 from hasim.saa.alerting import AlertingParams
 from hasim.saa.bands import TWO_PI, BandsParams, Family
-from hasim.saa.bands_regions import ORDER, Coloring, RawBands, paint, raw_bands
+from hasim.saa.bands_regions import ORDER, Coloring, RawBands, order_at, paint, raw_bands
 from hasim.saa.bands_resolution import ResolutionHysteresis, piece_at
 from hasim.types import FloatArray, IntArray
 
@@ -51,17 +51,13 @@ def mofn_colors(history: list[Coloring | None], m: int) -> Coloring:
     out: Coloring = []
     for a, b in itertools.pairwise(cuts):
         mid = 0.5 * (a + b)
-        orders = [-1 if c is None else _order_at(c, mid) for c in history]
+        orders = [-1 if c is None else order_at(c, mid) for c in history]
         o = _mofn(orders, m)
         if out and out[-1][2] == o:
             out[-1] = (out[-1][0], b, o)
         else:
             out.append((a, b, o))
     return out
-
-
-def _order_at(col: Coloring, x: float) -> int:
-    return next((o for a, b, o in col if a <= x <= b), -1)
 
 
 def _is_conflict(order: int) -> bool:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hasim.geometry.wellclear import WellClearVolume, wcv_interval
-from hasim.saa.alerting import AlertingParams
+from hasim.saa.alerting import AlertingParams, AlertLevel
 from hasim.saa.bands import (
     BandsParams,
     Family,
@@ -39,15 +39,18 @@ from hasim.saa.bands import (
     intersect,
     none_intervals,
 )
-from hasim.types import FloatArray, IntArray
+from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
     "ORDER",
     "REGIONS",
     "Coloring",
     "RawBands",
+    "in_conflict",
+    "order_at",
     "paint",
     "raw_bands",
+    "severe_regions",
 ]
 
 REGIONS: tuple[str, ...] = ("NONE", "FAR", "MID", "NEAR", "RECOVERY")
@@ -61,6 +64,30 @@ Coloring = list[tuple[float, float, int]]
 Intervals = list[tuple[float, float]]
 
 
+def order_at(col: Coloring, x: float) -> int:
+    """The region order of the piece holding ``x`` (the first one on an edge; -1 outside)."""
+    return next((o for a, b, o in col if a <= x <= b), -1)
+
+
+def severe_regions(corrective: str) -> tuple[str, ...]:
+    """The conflict regions at least as severe as ``corrective`` (most severe first)."""
+    return CONFLICT_REGIONS[: CONFLICT_REGIONS.index(corrective) + 1]
+
+
+def in_conflict(
+    s_int: FloatArray,
+    v_rel: FloatArray,
+    level: AlertLevel,
+    lookahead_s: float,
+    t_alert_s: FloatArray | float,
+) -> BoolArray:
+    """Intruders (I,) that violate ``level``'s volume now or within ``t_alert_s`` on straight
+    lines (relative positions ``s_int`` and velocities ``v_rel``, intruder - own)."""
+    t_in, t_out = wcv_interval(s_int, v_rel, level.volume, lookahead_s)
+    out: BoolArray = (t_in < t_out) & ((t_in <= 0.0) | (t_in < t_alert_s))
+    return out
+
+
 def paint(col: Coloring, iv: Intervals, order: int, over: bool) -> Coloring:
     """``col`` with the intervals ``iv`` set to ``order`` (``over``: whatever was there;
     else only where the colour is less severe); adjacent equal pieces merged."""
@@ -71,7 +98,7 @@ def paint(col: Coloring, iv: Intervals, order: int, over: bool) -> Coloring:
         if b <= lo or a >= hi or b - a <= 0:
             continue
         m = 0.5 * (a + b)
-        c = next(o for x, y, o in col if x <= m <= y)
+        c = order_at(col, m)
         if any(x <= m <= y for x, y in iv):
             c = order if over else max(c, order)
         if out and out[-1][2] == c:
@@ -249,8 +276,7 @@ def raw_bands(
         k, lvl = next((k, lv) for k, lv in enumerate(levels, 1) if lv.region == region)
         held = np.zeros(len(s_int), bool) if last_alert is None else np.asarray(last_alert) == k
         t_alert = np.where(held, lvl.early_alerting_time_s, lvl.alerting_time_s).clip(max=la)
-        t_in, t_out = wcv_interval(s_int, v_int - v_own[None, :], lvl.volume, la)
-        conflict = (t_in < t_out) & ((t_in <= 0.0) | (t_in < t_alert))
+        conflict = in_conflict(s_int, v_int - v_own[None, :], lvl, la, t_alert)
         out.conflict[region] = [int(i) for i in np.flatnonzero(conflict)]
         out.peripheral[region] = [
             int(i)
@@ -261,7 +287,7 @@ def raw_bands(
             _Ac(i, lvl.volume, float(t_alert[i])) for i in out.peripheral[region]
         ]
     corrective = params.corrective_region
-    severe = CONFLICT_REGIONS[: CONFLICT_REGIONS.index(corrective) + 1]
+    severe = severe_regions(corrective)
     none_sets: dict[str, Intervals] = {}
     painted: list[str] = []
     for region in regions:

@@ -19,7 +19,7 @@ import numpy as np
 from hasim.saa.bands import ALMOST, TWO_PI
 from hasim.saa.bands_regions import ORDER, Coloring
 
-__all__ = ["ResolutionHysteresis", "piece_at", "resolutions"]
+__all__ = ["ResolutionHysteresis", "nearer_is_up", "piece_at", "resolutions"]
 
 
 def _conflict_order(order: int) -> float:
@@ -86,6 +86,15 @@ def resolutions(
         found.append((edge, at))
     (low, il), (up, iu) = found
     return low, up, il, iu
+
+
+def nearer_is_up(low: float, up: float, val: float, circular: bool) -> bool | None:
+    """Whether the up resolution is the nearer one (ties: up); None when neither exists."""
+    if not np.isfinite(low) and not np.isfinite(up):
+        return None
+    if not np.isfinite(low) or not np.isfinite(up):
+        return bool(np.isfinite(up))
+    return bool(_mod(up - val, circular) <= _mod(val - low, circular) + ALMOST)
 
 
 class ResolutionHysteresis:
@@ -170,7 +179,7 @@ class ResolutionHysteresis:
         else:
             d_up = _mod(self.raw_up - val, circular)
             d_low = _mod(val - self.raw_low, circular)
-            actual = d_up <= d_low + ALMOST
+            actual = bool(nearer_is_up(self.raw_low, self.raw_up, val, circular))
             if self.hyst <= 0 or np.isnan(self.time_of_dir) or t_s < self.time_of_dir:
                 self.up_pref, self.time_of_dir = actual, t_s
             elif t_s - self.time_of_dir < self.pers or abs(d_up - d_low) < self.delta:

@@ -68,13 +68,12 @@ class BandsLog:
         pairs' world and ownship slots; ``s``, ``v``: intruder-minus-ownship position and
         velocity; ``v_own``: the ownship's velocity in the same frame; ``act``: both
         active; ``last_alert``: each pair's alert at the previous instant)."""
-        for ww, ii in zip(*np.nonzero(own_active), strict=True):
+        for ww, ii in zip(*np.nonzero(own_active), strict=True):  # per ownship: one search
             pair = (w == ww) & (i == ii)
-            sel = pair & act
-            if pair.any():
-                vo = v_own[np.flatnonzero(pair)[0]]
-            else:
+            if not pair.any():
                 continue
+            sel = pair & act
+            vo = v_own[np.argmax(pair)]
             key = (int(ww), int(ii))
             tracker = self.trackers.setdefault(key, BandsTracker(self.alerting, self.params))
             out = tracker.step(t, vo, s[sel], vo[None, :] + v[sel], last_alert[sel])

@@ -31,11 +31,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from hasim.geometry.wellclear import wcv_interval
 from hasim.saa.alerting import DO_365B_NO_SUM, AlertingParams
 from hasim.saa.bands import DO_365B_BANDS, BandsParams
-from hasim.saa.bands_regions import ORDER, raw_bands
-from hasim.saa.bands_resolution import resolutions
+from hasim.saa.bands_regions import ORDER, in_conflict, raw_bands, severe_regions
+from hasim.saa.bands_resolution import nearer_is_up, resolutions
 from hasim.types import BoolArray, FloatArray
 
 __all__ = ["DaaBands"]
@@ -73,14 +72,12 @@ class DaaBands:
     def corrective(self, r: FloatArray, v_own: FloatArray, v_int: FloatArray) -> BoolArray:
         """Pairs (M,) in a corrective conflict (module doc; real space, r = intruder - own)."""
         a = self.alerting
-        order = ("FAR", "MID", "NEAR")
-        least = order.index(self.bands.corrective_region)
+        severe = severe_regions(self.bands.corrective_region)
         out = np.zeros(r.shape[0], bool)
         for lvl in a.alerter.levels:
-            if lvl.region not in order or order.index(lvl.region) < least:
-                continue
-            t_in, t_out = wcv_interval(r, v_int - v_own, lvl.volume, a.lookahead_s)
-            out |= (t_in < t_out) & (t_in < min(lvl.alerting_time_s, a.lookahead_s))
+            if lvl.region in severe:
+                t_alert = min(lvl.alerting_time_s, a.lookahead_s)
+                out |= in_conflict(r, v_int - v_own, lvl, a.lookahead_s, t_alert)
         return out
 
     def heading_command(self, r: FloatArray, v_own: FloatArray, v_int: FloatArray) -> float:
@@ -91,11 +88,10 @@ class DaaBands:
         low, up, _, _ = resolutions(
             rb.coloring, rb.spec.own, True, ORDER[self.bands.corrective_region]
         )
-        if np.isnan(low) or not (np.isfinite(low) or np.isfinite(up)):
+        side = nearer_is_up(low, up, rb.spec.own, True)  # NaN resolutions: None too
+        if side is None:
             return float("nan")
-        d_up = (up - rb.spec.own) % (2 * np.pi) if np.isfinite(up) else np.inf
-        d_low = (rb.spec.own - low) % (2 * np.pi) if np.isfinite(low) else np.inf
-        return float(up if d_up <= d_low else low)
+        return float(up if side else low)
 
     def resolve(
         self,
