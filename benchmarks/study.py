@@ -15,7 +15,10 @@ quarter-hour subset.
 ::
 
     .venv/bin/python benchmarks/study.py [--seeds 0-2] [--kernels compiled numpy]
-        [--batch auto 1] [--n-jobs 2] [--no-bluesky]
+        [--batch auto 1] [--n-jobs 2] [--preset interaction] [--no-bluesky]
+
+``--preset`` runs the study on a shipped base config (``interaction``: 30 UAS, 218
+aircraft; BlueSky's figure stays its rate at N = 191).
 """
 
 from __future__ import annotations
@@ -66,19 +69,23 @@ def main() -> None:
         help="worlds per engine call, each measured: auto (the runner's choice) or a number",
     )
     ap.add_argument("--n-jobs", type=int, default=2)
+    ap.add_argument("--preset", help="a shipped base config, e.g. interaction (30 UAS)")
     ap.add_argument("--no-bluesky", action="store_true")
     ap.add_argument("--bluesky-python", type=Path, default=Path("/work/bsvenv/bin/python"))
     ap.add_argument("--bench-sim", type=Path, default=default_bench_sim_path())
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
-    base = study_base_config(None)
+    base = study_base_config(None, preset=args.preset)
     sim_s = simulated_seconds(base, seeds)
     n_runs = len(seeds) * len(MODES) * len(DEFAULT_RESOLVERS)
     load = "/".join(f"{x:.1f}" for x in os.getloadavg())
     cpus = os.cpu_count()
+    cfg = parse_airspace_run({**base, "mode": MODES[0], "resolver": DEFAULT_RESOLVERS[0]}, "b")
+    n_aircraft = len(expand(cfg, seeds[0]).scenario.aircraft)
     print(
-        f"# responsibility study: {n_runs} runs, seeds {args.seeds}, {sim_s:.0f} simulated s "
-        f"of 191 aircraft; n_jobs {args.n_jobs}; load avg {load} on {cpus} CPUs"
+        f"# responsibility study{f' (preset {args.preset})' if args.preset else ''}: {n_runs} "
+        f"runs, seeds {args.seeds}, {sim_s:.0f} simulated s of {n_aircraft} aircraft; "
+        f"n_jobs {args.n_jobs}; load avg {load} on {cpus} CPUs"
     )
     walls: dict[tuple[str, str], float] = {}
     for k in args.kernels:

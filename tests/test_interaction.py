@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hasim.dynamics.state import MANNED, AircraftState
+from hasim.kernels import kernels_available
 from hasim.pilots.base import PilotSet
 from hasim.pilots.level0 import Level0
 from hasim.scenarios.build import build_scenario
@@ -323,3 +324,40 @@ def test_memoised_references_give_the_same_figures(monkeypatch: pytest.MonkeyPat
     small.put("a", memo.get("k"))  # type: ignore[arg-type]
     small.put("b", memo.get("k"))  # type: ignore[arg-type]
     assert small.get("a") is None and small.get("b") is not None  # least recently used out
+
+
+@pytest.mark.skipif(not kernels_available(), reason="numba not installed")
+@pytest.mark.parametrize("mode", ["shared", "manned"])
+def test_compiled_recorders_give_the_numpy_bits(mode: str) -> None:
+    """The encounter kernels (kernels = "compiled") repeat the numpy recorders exactly:
+    the reference's windows and minima, and every figure of the tracker, on two worlds
+    of the interaction preset's traffic (30 UAS) with the pilots and UAS resolving."""
+    import dataclasses
+
+    from hasim.scenarios.build import build_batch
+    from hasim.sim.engine import simulate_worlds
+    from hasim.studies.airspace.run import expand
+    from hasim.studies.responsibility.study import QUICK_TRAFFIC
+
+    traffic = {**QUICK_TRAFFIC, "uas": {**QUICK_TRAFFIC.get("uas", {}), "count": 30}}
+    run = {"mode": mode, "resolver": "fasano", "pilots": "level0", "duration_s": 400.0}
+    cfg = parse_airspace_run({**run, "saa": {"lookahead_s": 7.0}, "traffic": traffic})
+    built = build_batch([expand(cfg, s).scenario for s in (4, 5)], own_durations=True)
+    got = {}
+    for k in ("numpy", "compiled"):
+        params = dataclasses.replace(built.params, kernels=k)
+        tr = encounter_tracker(built.state, built.plan, params, 10.0, [400.0, 300.0], None, None)
+        simulate_worlds(
+            built.state, built.plan, params, built.pilots, np.random.default_rng(0),
+            [400.0, 300.0], tr,
+        )  # fmt: skip
+        assert (tr.kernels is None) == (k == "numpy")
+        got[k] = [tr.t_in, tr.t_out, tr.ref_min_sep, tr.mins, tr.flags, tr.times, tr.dev]
+    n, c = got["numpy"], got["compiled"]
+    assert n[0].size > 20 and n[5][1].any()  # encounters, some in the UAS zone
+    if mode == "shared":
+        assert (n[6][0, n[0].size :] > 0).sum() > 10  # UAS that resolved left their tracks
+    else:
+        assert n[4][0].any()  # nobody resolves: LoS
+    for a, b in zip(n, c, strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -18,6 +18,7 @@ from conftest import make_plan, make_state
 from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan
 from hasim.geometry.angles import wrap_pi
 from hasim.geometry.cylinder import conflict_within
+from hasim.kernels import kernels_available
 from hasim.pilots.actions import ACTION_CODES, DOWN, LEFT, RIGHT, STRAIGHT, UP
 from hasim.pilots.encoding import (
     INPUT_DIM,
@@ -395,16 +396,22 @@ def test_vectorised_equals_scalar_reference() -> None:
 
 
 def test_dense_equals_pruned_n300() -> None:
+    """All pairs, sweep-and-prune, and sweep-and-prune by the compiled candidate kernel."""
     rng = np.random.default_rng(7)
     n_traffic = 0
     for w, n, box in ((1, 300, 40000.0), (3, 120, 40000.0), (1, 300, 200000.0)):
         st, plan = random_worlds(rng, w, n, box)
         a = observe(st, plan, method="dense")
-        b = observe(st, plan, method="pruned")
+        pruned = [observe(st, plan, method="pruned")]
+        if kernels_available():  # the candidate pairs by the compiled kernel: the same bits
+            pruned.append(observe(st, plan, method="pruned", kernels="compiled"))
         assert int(a.status.sum()) > 20 and int(a.n_detected.max()) >= 2
         n_traffic += int((a.traffic.astype(bool) & (a.status == 0)).sum())
-        for f in dataclasses.fields(Observation):
-            np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
+        for b in pruned:
+            for f in dataclasses.fields(Observation):
+                np.testing.assert_array_equal(
+                    getattr(a, f.name), getattr(b, f.name), err_msg=f.name
+                )
     # the sparse world has traffic that is not a detection (beyond the LoS candidates)
     assert n_traffic > 20
 

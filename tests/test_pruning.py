@@ -18,6 +18,7 @@ from hasim.geometry.pruning import (
     pairs_within,
     pairs_within_radius,
 )
+from hasim.kernels import kernels_available
 from hasim.types import BoolArray, FloatArray
 from hasim.units import FPM, FT, KM, KT, NM
 
@@ -232,3 +233,42 @@ def test_grid_coarsens_when_a_box_spans_everything() -> None:
     assert (box == 0).sum() == n_b * n_c  # the big box is listed in every cell
     assert np.bincount(box)[1:].max() <= 4  # unit boxes touch at most 2 x 2 coarse cells
     assert pruning._cells(lo[:, 0], hi[:, 0], float(length[0]))[2] > n_b  # it was coarsened
+
+
+needs_numba = pytest.mark.skipif(not kernels_available(), reason="numba not installed")
+
+
+def _same_candidates(pos: FloatArray, vel: FloatArray, active: BoolArray, *dht: float) -> int:
+    from hasim.geometry.pruning_kernel import candidate_pairs as compiled
+
+    ref = candidate_pairs(pos, vel, active, *dht)
+    got = compiled(pos, vel, active, *dht)
+    for a, b in zip(ref, got, strict=True):
+        assert a.dtype == b.dtype == np.int64 and np.array_equal(a, b)
+    return int(ref[0].size)
+
+
+@needs_numba
+@settings(max_examples=200, deadline=None)
+@given(tiny_worlds(), st.sampled_from([0.0, 30.0, 120.0, 300.0]))
+def test_compiled_candidates_equal_the_reference_on_tiny_worlds(
+    state: tuple[FloatArray, FloatArray, BoolArray], lookahead: float
+) -> None:
+    """The kernel's candidate pairs are the reference's, ties on the box bounds included."""
+    _same_candidates(*state, LOS_H_M, LOS_V_M, lookahead)
+
+
+@needs_numba
+def test_compiled_candidates_equal_the_reference_on_crowded_and_odd_traffic() -> None:
+    """Crowded boxes (the observation's window and horizon reaches), inactive aircraft,
+    outliers, far-apart worlds, all-tied and empty worlds: the same arrays."""
+    pos, vel, active = traffic(21, 3, 2000, inactive=0.1)
+    vel[0, :5] = np.array([3000.0, 2000.0, 0.0])
+    pos[2] += np.array([1e6, -2e6, 0.0])
+    assert _same_candidates(pos, vel, active, LOS_H_M, LOS_V_M, 20.0) > 100
+    assert _same_candidates(pos, vel, active, 10 * NM, 10 * NM, 0.0) > 1000
+    assert _same_candidates(pos, vel, active, LOS_H_M, LOS_V_M, 300.0) > 1000
+    act = np.ones((3, 4), bool)
+    act[1] = False
+    act[2, 1:] = False
+    assert _same_candidates(np.zeros((3, 4, 3)), np.zeros((3, 4, 3)), act, 1.0, 1.0, 5.0) == 6

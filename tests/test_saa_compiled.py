@@ -301,26 +301,32 @@ def test_cli_run_without_numba_exits_2_with_one_line(
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize(("mode", "resolver"), [("shared", "fasano"), ("uas", "mvp")])
+@pytest.mark.parametrize(
+    ("mode", "resolver", "pilots"),
+    [("shared", "fasano", "level0"), ("uas", "mvp", "level0"), ("manned", "mvp", "trained")],
+)
 def test_airspace_runs_with_compiled_kernels_give_the_same_summary(
-    mode: str, resolver: str
+    mode: str, resolver: str, pilots: str
 ) -> None:
     """The study's run kind: kernels = "compiled" changes nothing but the time, and an
-    absent field keeps the run id of every existing study."""
+    absent field keeps the run id of every existing study. With trained pilots the
+    observation's candidate pairs and the encounter recorders are compiled too."""
     import json
 
     from hasim.runner.runs import make_kind_run
     from hasim.studies.airspace.run import parse_airspace_run, simulate_airspace
     from hasim.studies.responsibility.study import QUICK_DURATION_S, QUICK_TRAFFIC
 
-    base = {"mode": mode, "resolver": resolver, "pilots": "level0", "traffic": QUICK_TRAFFIC,
+    # trained pilots: more than 64 aircraft, so the observation takes the pruned path
+    traffic = QUICK_TRAFFIC if pilots == "level0" else {**QUICK_TRAFFIC, "n_manned": 80}
+    base = {"mode": mode, "resolver": resolver, "pilots": pilots, "traffic": traffic,
             "duration_s": QUICK_DURATION_S}  # fmt: skip
     docs = []
     for extra in ({}, {"kernels": "compiled"}):
         s = simulate_airspace(parse_airspace_run({**base, **extra}), 3).summary
         s.pop("timings")
         docs.append(json.dumps(s, sort_keys=True))
-    assert docs[0] == docs[1] and '"los_events"' in docs[0]
+    assert docs[0] == docs[1] and '"los_events"' in docs[0] and '"n_encounters"' in docs[0]
     plain = make_kind_run("airspace", base, 3, {})
     numpy = make_kind_run("airspace", {**base, "kernels": "numpy"}, 3, {})
     assert "kernels" not in plain.resolved() and plain.run_id != numpy.run_id

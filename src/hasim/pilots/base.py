@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -32,6 +32,8 @@ class DecisionContext:
             (:func:`hasim.sim.engine.simulate_worlds`): a policy must give each world
             the bits it would give that world alone (e.g. evaluate its network world
             by world). False: the worlds are one study (Monte Carlo encounters).
+        kernels: the run's kernel path, for the observation's candidate pairs
+            (:func:`hasim.pilots.observation.observe`; both give the same bits).
     """
 
     state: AircraftState
@@ -41,6 +43,7 @@ class DecisionContext:
     rng: np.random.Generator
     cache: dict[Any, Any] = field(default_factory=dict)
     per_world: bool = False
+    kernels: Literal["numpy", "compiled"] = "numpy"
 
     def observation(self, params: ObservationParams) -> Observation:
         """The observation of every aircraft with ``params`` (computed once per instant)."""
@@ -48,7 +51,9 @@ class DecisionContext:
 
         key = ("obs", params)
         if key not in self.cache:
-            self.cache[key] = observe(self.state, self.plan, params, self.prev_action)
+            self.cache[key] = observe(
+                self.state, self.plan, params, self.prev_action, kernels=self.kernels
+            )
         obs: Observation = self.cache[key]
         return obs
 

@@ -64,8 +64,9 @@ import numpy as np
 from hasim.dynamics.state import AircraftState, FlightPlan
 from hasim.geometry.angles import wrap_pi
 from hasim.geometry.cylinder import T_BIG
-from hasim.geometry.pruning import AUTO_ALL_PAIRS_MAX_N
+from hasim.geometry.pruning import AUTO_ALL_PAIRS_MAX_N, candidate_pairs
 from hasim.geometry.track import track_offsets
+from hasim.kernels import as_contiguous, import_kernels
 from hasim.pilots.actions import STRAIGHT
 from hasim.pilots.observation_pairs import (
     dot,
@@ -166,6 +167,17 @@ OBSERVATION_FIELDS: tuple[str, ...] = tuple(
 """The per-pilot fields of an :class:`Observation` (all but ``observer``)."""
 
 
+def _compiled_pairs(
+    pos: FloatArray, vel: FloatArray, active: BoolArray, d: float, h: float, t: float
+) -> tuple[IntArray, IntArray, IntArray]:
+    """:func:`hasim.geometry.pruning_kernel.candidate_pairs` on contiguous arrays."""
+    kernel = import_kernels("hasim.geometry.pruning_kernel").candidate_pairs
+    pos, vel = as_contiguous(np.float64, pos, vel)
+    (active,) = as_contiguous(bool, active)
+    out: tuple[IntArray, IntArray, IntArray] = kernel(pos, vel, active, d, h, t)
+    return out
+
+
 def observe(
     state: AircraftState,
     plan: FlightPlan,
@@ -173,6 +185,7 @@ def observe(
     prev_action: Int8Array | None = None,
     *,
     method: Literal["auto", "dense", "pruned"] = "auto",
+    kernels: Literal["numpy", "compiled"] = "numpy",
 ) -> Observation:
     """Observations of all aircraft of all worlds at once (paper III-B, DESIGN 6).
 
@@ -185,6 +198,9 @@ def observe(
             sweep-and-prune candidates that can meet the LoS cylinder within the
             window (:func:`hasim.geometry.pruning.candidate_pairs`, a proven superset
             of the detectable pairs), ``"auto"`` dense for N <= 64. Identical results.
+        kernels: the pruned path's candidate pairs by numpy (the reference) or by
+            :func:`hasim.geometry.pruning_kernel.candidate_pairs` (numba; the same
+            pairs, so the same observation).
 
     Returns:
         The :class:`Observation`, every field (W, N). Signs (heading clockwise from
@@ -206,7 +222,8 @@ def observe(
     if method == "dense":
         att, n_det, t_los, traffic, close = select_dense(P, V, back, F, act, p)
     elif method == "pruned":
-        att, n_det, t_los, traffic, close = select_pruned(state, P, V, back, F, p)
+        pairs = candidate_pairs if kernels == "numpy" else _compiled_pairs
+        att, n_det, t_los, traffic, close = select_pruned(state, P, V, back, F, p, pairs)
     else:
         raise ValueError(f"unknown method {method!r}")
 

@@ -11,6 +11,7 @@ import numba
 import numpy as np
 
 from hasim.geometry.cpa import V_EPS
+from hasim.geometry.pruning_kernel import sweep_axis
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["detect1", "dot3", "pick", "scan", "sphere1"]
@@ -97,22 +98,6 @@ def offer(best_t: FloatArray, best_j: IntArray, w: int, i: int, j: int, t: float
     if t < best_t[w, i] or (t == best_t[w, i] and j < best_j[w, i]):
         best_t[w, i] = t
         best_j[w, i] = j
-
-
-@numba.njit(cache=True, nogil=True)
-def sweep_axis(lo: FloatArray, hi: FloatArray, m: int) -> int:
-    """The most selective axis of the first m boxes: smallest mean length over spread."""
-    best, best_sel = 0, np.inf
-    for ax in range(3):
-        length, b_lo, b_hi = 0.0, np.inf, -np.inf
-        for a in range(m):
-            length += hi[a, ax] - lo[a, ax]
-            b_lo = min(b_lo, lo[a, ax])
-            b_hi = max(b_hi, hi[a, ax])
-        sel = (length / m) / max(b_hi - b_lo, 1e-300)
-        if sel < best_sel:
-            best, best_sel = ax, sel
-    return best
 
 
 @numba.njit(cache=True, nogil=True)

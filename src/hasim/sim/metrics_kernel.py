@@ -21,9 +21,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from hasim.geometry.pruning_kernel import emit, pair_buffer, sorted_pairs
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["pairs_within", "track_distance_height"]
+__all__ = ["foot_distance_height", "pairs_within", "track_distance_height"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -31,7 +32,6 @@ def _sweep(pos: FloatArray, active: BoolArray, d: float, h: float, out: IntArray
     """Write the pairs of :func:`pairs_within` into ``out`` (3, cap); their count, or
     -1 when they do not fit (the caller retries with more room)."""
     n_w = active.shape[0]
-    cap = out.shape[1]
     k = 0
     dd = d * d
     for w in range(n_w):
@@ -62,12 +62,9 @@ def _sweep(pos: FloatArray, active: BoolArray, d: float, h: float, out: IntArray
                 # the test is symmetric: (-r)^2 == r^2 and |-dz| == |dz| exactly
                 rx, ry, rz = x[u] - xs, y[u] - ys, z[u] - zs
                 if rx * rx + ry * ry < dd and abs(rz) < h:
-                    if k == cap:
+                    k = emit(out, k, w, sid[s], sid[u])
+                    if k < 0:
                         return -1
-                    out[0, k] = w
-                    out[1, k] = min(sid[s], sid[u])
-                    out[2, k] = max(sid[s], sid[u])
-                    k += 1
     return k
 
 
@@ -77,16 +74,36 @@ def pairs_within(
 ) -> tuple[IntArray, IntArray, IntArray]:
     """(w, i, j) of the active pairs with ``dx^2 + dy^2 < d^2`` and ``|dz| < h``, sorted."""
     n = active.shape[1]
-    cap = max(1024, 8 * active.size)
-    out = np.empty((3, cap), np.int64)
+    out = pair_buffer(active.size, 0)
     k = _sweep(pos, active, d, h, out)
     while k < 0:
-        cap *= 4
-        out = np.empty((3, cap), np.int64)
+        out = pair_buffer(active.size, out.shape[1])
         k = _sweep(pos, active, d, h, out)
-    key = (out[0, :k] * n + out[1, :k]) * n + out[2, :k]
-    o = np.argsort(key, kind="mergesort")
-    return out[0, :k][o], out[1, :k][o], out[2, :k][o]
+    return sorted_pairs(out, k, n)
+
+
+@numba.njit(cache=True, nogil=True)
+def foot_distance_height(px: float, py: float, verts: FloatArray) -> tuple[float, float]:
+    """Horizontal distance (m) from (px, py) to the polyline ``verts`` (K+1, 3) and the
+    height of its foot (m), with :func:`hasim.geometry.track.track_offsets`' arithmetic."""
+    best, z_best = np.inf, 0.0
+    for s in range(verts.shape[0] - 1):
+        ax, ay, az = verts[s, 0], verts[s, 1], verts[s, 2]
+        bx, by, bz = verts[s + 1, 0], verts[s + 1, 1], verts[s + 1, 2]
+        abx, aby = bx - ax, by - ay
+        len2 = abx * abx + aby * aby
+        apx, apy = px - ax, py - ay
+        u = (apx * abx + apy * aby) / (len2 if len2 > 0 else 1.0)
+        if not len2 > 0:
+            u = 0.0
+        u = min(max(u, 0.0), 1.0)
+        fx, fy = ax + abx * u, ay + aby * u
+        dx, dy = px - fx, py - fy
+        dseg = np.sqrt(dx * dx + dy * dy)
+        if dseg < best or s == 0:
+            best = dseg
+            z_best = az + u * (bz - az)
+    return best, z_best
 
 
 @numba.njit(cache=True, nogil=True)
@@ -96,29 +113,11 @@ def track_distance_height(p: FloatArray, verts: FloatArray) -> tuple[FloatArray,
     ``p`` (W, N, 3), ``verts`` (W, N, K+1, 3).
     """
     n_w, n = p.shape[0], p.shape[1]
-    n_seg = verts.shape[2] - 1
     dist = np.empty((n_w, n))
     height = np.empty((n_w, n))
     for w in range(n_w):
         for a in range(n):
-            px, py = p[w, a, 0], p[w, a, 1]
-            best, z_best = np.inf, 0.0
-            for s in range(n_seg):
-                ax, ay, az = verts[w, a, s, 0], verts[w, a, s, 1], verts[w, a, s, 2]
-                bx, by, bz = verts[w, a, s + 1, 0], verts[w, a, s + 1, 1], verts[w, a, s + 1, 2]
-                abx, aby = bx - ax, by - ay
-                len2 = abx * abx + aby * aby
-                apx, apy = px - ax, py - ay
-                u = (apx * abx + apy * aby) / (len2 if len2 > 0 else 1.0)
-                if not len2 > 0:
-                    u = 0.0
-                u = min(max(u, 0.0), 1.0)
-                fx, fy = ax + abx * u, ay + aby * u
-                dx, dy = px - fx, py - fy
-                dseg = np.sqrt(dx * dx + dy * dy)
-                if dseg < best or s == 0:
-                    best = dseg
-                    z_best = az + u * (bz - az)
+            best, z_best = foot_distance_height(p[w, a, 0], p[w, a, 1], verts[w, a])
             dist[w, a] = best
             height[w, a] = p[w, a, 2] - z_best
     return dist, height

@@ -23,7 +23,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -202,6 +202,7 @@ def _decide(
     rng: np.random.Generator,
     max_pitch: float,
     per_world: bool,
+    kernels: Literal["numpy", "compiled"] = "numpy",
 ) -> tuple[AircraftState, Any]:
     """Every policy decides for its aircraft; the actions update the manned commands."""
     manned = state.active & (state.kind == MANNED)
@@ -212,7 +213,7 @@ def _decide(
         ctrl = manned & (pilots.assignment == k)
         if not np.any(ctrl):
             continue
-        ctx = DecisionContext(state, plan, ctrl, prev_action, rng, cache, per_world)
+        ctx = DecisionContext(state, plan, ctrl, prev_action, rng, cache, per_world, kernels)
         actions = np.where(ctrl, policy.decide(ctx), actions).astype(np.int8)
         any_ctrl |= ctrl
     psi_cmd, theta_cmd = apply_actions(state.psi_cmd, state.theta_cmd, actions, any_ctrl, max_pitch)
@@ -313,7 +314,7 @@ class Stepper:
         if k % params.decide_every == 0:
             state, self.prev_action = _decide(
                 state, self.plan, self.pilots, self.prev_action, self.rng,
-                dyn.max_pitch_rad, self.per_world,
+                dyn.max_pitch_rad, self.per_world, params.kernels,
             )  # fmt: skip
         if self._level_off is not None:
             state = self._level_off.capture(state)

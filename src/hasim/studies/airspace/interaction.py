@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from hasim.dynamics.state import AircraftState, FlightPlan
+from hasim.kernels import as_contiguous, import_kernels
 from hasim.sim.metrics import polyline_offsets
 from hasim.sim.params import SimParams
 from hasim.studies.airspace.reference import (
@@ -87,9 +88,12 @@ class EncounterTracker:
         p: the volumes.
     """
 
-    def __init__(self, refs: Sequence[WorldReference], p: InteractionParams) -> None:
+    def __init__(
+        self, refs: Sequence[WorldReference], p: InteractionParams, kernels: Any = None
+    ) -> None:
         self.every_s = p.dt_s
         self.p = p
+        self.kernels = kernels  # hasim.studies.airspace.encounter_kernel, or None: numpy
         cat = np.concatenate
         self.w = cat([np.full(r.m.size, w, np.int64) for w, r in enumerate(refs)] + [[]]).astype(
             np.int64
@@ -107,10 +111,17 @@ class EncounterTracker:
             _stacked([t for r in refs for t in r.tracks_u]),
         ]
         e = self.w.size
-        self.min_h, self.min_v, self.min_sep = (np.full(e, np.inf) for _ in range(3))
-        self.los, self.nmac = np.zeros(e, bool), np.zeros(e, bool)
-        self.time_los, self.time_zone = np.zeros(e), np.zeros(e)
-        self.dev_h, self.dev_v, self.off = np.zeros(2 * e), np.zeros(2 * e), np.zeros(2 * e)
+        # packed for the kernel; the named rows are views into them
+        self.pairs = np.stack([self.w, self.m, self.u])
+        self.window = np.stack([self.lo, self.hi])
+        self.vol = np.array([p.zone_h_m, p.zone_v_m, p.los_h_m, p.los_v_m, p.nmac_h_m,
+                             p.nmac_v_m, OFF_TRACK_H_M, OFF_TRACK_V_M])  # fmt: skip
+        self.mins, self.flags = np.full((3, e), np.inf), np.zeros((2, e), bool)
+        self.times, self.dev = np.zeros((2, e)), np.zeros((3, 2 * e))
+        self.min_h, self.min_v, self.min_sep = self.mins
+        self.los, self.nmac = self.flags
+        self.time_los, self.time_zone = self.times
+        self.dev_h, self.dev_v, self.off = self.dev
         self.started = False
 
     def record(self, state: AircraftState, in_los: BoolArray) -> None:
@@ -120,11 +131,21 @@ class EncounterTracker:
         self.started = True
         if self.w.size == 0:
             return
+        if self.kernels is not None:
+            (pos,), (active,) = (
+                as_contiguous(np.float64, state.pos),
+                as_contiguous(bool, state.active),
+            )
+            self.kernels.track_encounters(
+                pos, active, float(state.t), dt, self.pairs, self.window, *self.tracks,
+                self.vol, self.mins, self.flags, self.times, self.dev,
+            )  # fmt: skip
+            return
         h, v, both = _separation(state, self.w, self.m, self.u)
-        self.min_h = np.where(both, np.minimum(self.min_h, h), self.min_h)
-        self.min_v = np.where(both, np.minimum(self.min_v, v), self.min_v)
+        self.min_h[:] = np.where(both, np.minimum(self.min_h, h), self.min_h)
+        self.min_v[:] = np.where(both, np.minimum(self.min_v, v), self.min_v)
         sep = np.maximum(h / p.los_h_m, v / p.los_v_m)
-        self.min_sep = np.where(both, np.minimum(self.min_sep, sep), self.min_sep)
+        self.min_sep[:] = np.where(both, np.minimum(self.min_sep, sep), self.min_sep)
         los = both & (h < p.los_h_m) & (v < p.los_v_m)
         self.los |= los
         self.nmac |= both & (h < p.nmac_h_m) & (v < p.nmac_v_m)
@@ -274,12 +295,15 @@ def encounter_tracker(
     from hasim.sim.engine import simulate_worlds
 
     p = InteractionParams.of(params, horizon_nm)
+    kernels = None
+    if params.kernels == "compiled":
+        kernels = import_kernels("hasim.studies.airspace.encounter_kernel")
     keys = list(keys) if keys is not None else [None] * state.n_worlds
     refs = [memo.get(k) if memo is not None else None for k in keys]
     missing = [w for w, r in enumerate(refs) if r is None]
     if missing:
         sub, sub_plan = state.take_worlds(missing), plan.take_worlds(missing)
-        scan = ReferenceScan(sub, sub_plan, p)
+        scan = ReferenceScan(sub, sub_plan, p, kernels)
         ref_params, ref_pilots = reference_inputs(params, sub)
         rng = np.random.default_rng(0)  # level-0 draws nothing
         simulate_worlds(
@@ -290,4 +314,4 @@ def encounter_tracker(
             refs[w] = ref
             if memo is not None:
                 memo.put(keys[w], ref)
-    return EncounterTracker([r for r in refs if r is not None], p)
+    return EncounterTracker([r for r in refs if r is not None], p, kernels)

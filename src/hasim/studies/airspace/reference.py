@@ -15,10 +15,12 @@ from __future__ import annotations
 import dataclasses
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan
+from hasim.kernels import as_contiguous
 from hasim.pilots.base import PilotSet
 from hasim.pilots.level0 import Level0
 from hasim.sim.params import SimParams
@@ -172,9 +174,13 @@ class ReferenceScan:
             tracks turn at waypoints; the manned reference tracks are straight).
     """
 
-    def __init__(self, state: AircraftState, plan: FlightPlan, p: InteractionParams) -> None:
+    def __init__(
+        self, state: AircraftState, plan: FlightPlan, p: InteractionParams, kernels: Any = None
+    ) -> None:
         self.every_s = p.dt_s
         self.p = p
+        self.kernels = kernels  # hasim.studies.airspace.encounter_kernel, or None: numpy
+        self.vol = np.array([p.horizon_m, p.zone_h_m, p.zone_v_m, p.los_h_m, p.los_v_m])
         self.uas_cols = np.flatnonzero(np.any(state.kind == UAS, axis=0))
         col_uas = state.kind[:, self.uas_cols] == UAS
         manned = (state.kind == MANNED) & state.active
@@ -201,15 +207,25 @@ class ReferenceScan:
         self.uas_samples.append(uas_pos)
         self.uas_t.append(state.t)
         self.calls += 1
+        if self.kernels is not None:
+            (pos,), (active,) = (
+                as_contiguous(np.float64, state.pos),
+                as_contiguous(bool, state.active),
+            )
+            self.kernels.scan_reference(
+                pos, active, float(state.t), self.uas_cols, self.valid, self.vol,
+                self.t_in, self.t_out, self.min_sep,
+            )  # fmt: skip
+            return
         d = uas_pos[:, None, :, :] - state.pos[:, :, None, :]  # (W, N, U, 3)
         h, v = np.hypot(d[..., 0], d[..., 1]), np.abs(d[..., 2])
         both = self.valid & state.active[:, :, None] & state.active[:, self.uas_cols][:, None, :]
         zone = (h / p.zone_h_m) ** 2 + (v / p.zone_v_m) ** 2 <= 1.0
         inside = both & ((np.hypot(h, v) <= p.horizon_m) | zone)
-        self.t_in = np.where(inside & np.isnan(self.t_in), state.t, self.t_in)
-        self.t_out = np.where(inside, state.t, self.t_out)
+        self.t_in[...] = np.where(inside & np.isnan(self.t_in), state.t, self.t_in)
+        self.t_out[...] = np.where(inside, state.t, self.t_out)
         sep = np.maximum(h / p.los_h_m, v / p.los_v_m)
-        self.min_sep = np.where(both, np.minimum(self.min_sep, sep), self.min_sep)
+        self.min_sep[...] = np.where(both, np.minimum(self.min_sep, sep), self.min_sep)
 
     def close(self) -> None:
         """Nothing to write."""
