@@ -87,3 +87,43 @@ def test_hypothesis_angles(rows: list[tuple[float, float, float, float]], uas: b
         wp_index=np.zeros((1, n), np.int64), level=np.zeros((1, n), np.int8),
     )  # fmt: skip
     _assert_same(state, 1.0)
+
+
+def test_plan_velocity_and_waypoint_sequencing_equal_the_reference() -> None:
+    """hasim.saa.guidance_kernel against the stepper's numpy plan velocity and
+    advance_waypoints: UAS with several waypoints (some at the aircraft's position,
+    straight above it, or already finished), manned commands around +-pi, every
+    capture and plane-passing case; the same bits, signed zeros included."""
+    from hasim.dynamics.state import FlightPlan
+    from hasim.saa import guidance_kernel as gk
+    from hasim.saa.guidance import advance_waypoints
+    from hasim.sim.params import SimParams
+    from hasim.sim.stepper import _plan_velocity
+
+    rng = np.random.default_rng(3)
+    w, n, k = 4, 300, 3
+    st_ = _state(rng, w, n, near_box=False)
+    wps = st_.pos[:, :, None, :] + rng.normal(0, 3e4, (w, n, k, 3)) * np.array([1, 1, 0.05])
+    wps[:, ::7, 0] = st_.pos[:, ::7]  # target at the position: level flight north
+    wps[:, 1::7, 0, :2] = st_.pos[:, 1::7, :2]  # straight above or below
+    near = rng.random((w, n)) < 0.3  # within the capture radius
+    wps[near, 0] = st_.pos[near] + rng.normal(0, 100.0, (int(near.sum()), 3))
+    nwp = rng.integers(1, k + 1, (w, n))
+    idx = np.minimum(rng.integers(0, k + 1, (w, n)), nwp)  # some finished
+    st_ = dataclasses.replace(st_, wp_index=idx.astype(np.int64))
+    plan = FlightPlan(start=st_.pos.copy(), waypoints=wps, n_waypoints=nwp.astype(np.int64))
+    params = SimParams()
+    ref = _plan_velocity(st_, plan, params)
+    got = _plan_velocity(st_, plan, params, gk)
+    assert ref.tobytes() == got.tobytes()
+    prev = st_.pos - st_.vel * 1.0
+    for radius in (0.0, 500.0):
+        r_idx, r_done = advance_waypoints(
+            st_.pos, prev, st_.wp_index, wps, plan.n_waypoints, radius
+        )
+        g_idx, g_done = gk.advance_waypoints(
+            st_.pos, prev, st_.wp_index, wps, plan.n_waypoints, radius
+        )
+        np.testing.assert_array_equal(r_idx, g_idx)
+        np.testing.assert_array_equal(r_done, g_done)
+        assert (r_idx > st_.wp_index).sum() > 30 and (r_idx == st_.wp_index).sum() > 100

@@ -38,6 +38,7 @@ from hasim.dynamics.state import (
 )
 from hasim.dynamics.tracks import TrackPlayer
 from hasim.geometry.pruning import candidate_pairs
+from hasim.kernels import as_contiguous, import_kernels
 from hasim.pilots.actions import STRAIGHT, apply_actions
 from hasim.pilots.base import DecisionContext, PilotSet
 from hasim.pilots.dynamic import with_current_levels
@@ -278,6 +279,9 @@ class Stepper:
         self.prev_action: Int8Array = np.full(state.active.shape, STRAIGHT, dtype=np.int8)
         self._latched: IntArray = np.full(state.active.shape, -1, dtype=np.int64)
         self._compiled = params.kernels == "compiled"
+        self._guidance: Any = None  # hasim.saa.guidance_kernel on the compiled path
+        if self._compiled:
+            self._guidance = import_kernels("hasim.saa.guidance_kernel")
         # the compiled scan finds its own pairs
         self._saa_pairs = (
             None if self._compiled else _SaaPairs(state, _equipped(state, params), params)
@@ -319,7 +323,7 @@ class Stepper:
         if self._level_off is not None:
             state = self._level_off.capture(state)
         c1 = time.perf_counter()
-        v_plan = _plan_velocity(state, self.plan, params)
+        v_plan = _plan_velocity(state, self.plan, params, self._guidance)
         equipped = _equipped(state, params)
         psi_eff, theta_eff = state.psi_cmd, state.theta_cmd
         if np.any(equipped):
@@ -344,13 +348,15 @@ class Stepper:
         if self._tracks is not None:  # recorded tracks are flown open loop
             state = self._tracks.apply(state)
         uas = self._uas
-        wp_index, reached = advance_waypoints(
-            state.pos,
-            prev.pos,
-            state.wp_index,
-            self.plan.waypoints,
-            self.plan.n_waypoints,
-            params.uas_capture_radius_m,
+        advance: Any = advance_waypoints
+        if self._guidance is not None:
+            advance = self._guidance.advance_waypoints
+        wp_index, reached = advance(
+            *as_contiguous(np.float64, state.pos, prev.pos),
+            *as_contiguous(np.int64, state.wp_index),
+            *as_contiguous(np.float64, self.plan.waypoints),
+            *as_contiguous(np.int64, self.plan.n_waypoints),
+            float(params.uas_capture_radius_m),
         )
         uas_done = reached & uas & prev.active & ~self._tracked
         wp_index = np.where(uas & prev.active, wp_index, state.wp_index)
@@ -395,13 +401,25 @@ class Stepper:
         )  # fmt: skip
 
 
-def _plan_velocity(state: AircraftState, plan: FlightPlan, params: SimParams) -> FloatArray:
+def _plan_velocity(
+    state: AircraftState, plan: FlightPlan, params: SimParams, kernels: Any = None
+) -> FloatArray:
     """What each aircraft would fly without a conflict (m/s).
 
     UAS: waypoint guidance at cruise speed. Manned: the velocity of the pilot's
-    commanded heading and pitch at its constant speed.
+    commanded heading and pitch at its constant speed. ``kernels``:
+    :mod:`hasim.saa.guidance_kernel` (the same bits in one loop), or None.
     """
     dyn = params.dynamics
+    if kernels is not None:
+        out_k: FloatArray = kernels.plan_velocity(
+            *as_contiguous(np.float64, state.pos, plan.waypoints),
+            *as_contiguous(np.int64, state.wp_index, plan.n_waypoints),
+            *as_contiguous(np.float64, state.speed, state.psi_cmd, state.theta_cmd),
+            *as_contiguous(np.int64, state.kind),
+            float(dyn.uas_max_climb_mps), float(dyn.uas_max_descent_mps),
+        )  # fmt: skip
+        return out_k
     target = plan.current_target(state.wp_index)
     v_uas = waypoint_velocity(
         state.pos, target, state.speed, dyn.uas_max_climb_mps, dyn.uas_max_descent_mps
