@@ -101,3 +101,69 @@ def test_pairs_within_more_pairs_than_the_first_buffer() -> None:
     assert out[0].size == 300 * 299 // 2
     for a, b in zip(ref, out, strict=True):
         np.testing.assert_array_equal(b, a)
+
+
+def test_fold_aircraft_equals_the_reference_update() -> None:
+    """One metrics step on both paths from the same state: distance flown, time active,
+    deviation integrals; inactive aircraft (``prev.active`` false) are not counted."""
+    from hasim.sim.metrics import MetricsAccumulator
+    from test_saa_compiled import _crowd
+
+    state, plan = _crowd(300, 5, 3)
+    rng = np.random.default_rng(8)
+    prev = dataclasses.replace(state, active=rng.random(state.active.shape) > 0.2)
+    moved = dataclasses.replace(state, pos=state.pos + rng.normal(0, 150.0, state.pos.shape))
+    accs = []
+    for k in ("numpy", "compiled"):
+        acc = MetricsAccumulator(prev, plan, SimParams(kernels=k))  # type: ignore[arg-type]
+        for _ in range(2):
+            acc.update(prev, moved, np.zeros(state.active.shape, np.int64),
+                       np.zeros(state.active.shape, bool), 1.0)  # fmt: skip
+        accs.append(acc)
+    for name in ("flown", "active_time", "dev_sum", "vdev_sum"):
+        a, b = getattr(accs[0], name), getattr(accs[1], name)
+        assert a.tobytes() == b.tobytes(), name
+    assert (accs[0].flown[~prev.active] == 0).all() and (accs[0].flown[prev.active] > 0).all()
+
+
+def test_fold_pairs_equals_the_reference_over_several_instants() -> None:
+    """Large worlds' pair metrics on both paths over instants where pairs enter, stay
+    in and leave LoS and NMAC, in two worlds with UAS (every pair type): the same
+    events by type, time in LoS, pair table, and aircraft in LoS, bit for bit."""
+    from hasim.sim.metrics import MetricsAccumulator
+    from test_saa_compiled import _crowd
+
+    state, plan = _crowd(240, 9, 4)
+    rng = np.random.default_rng(2)
+    pos = state.pos[0] * np.array([0.02, 0.02, 1.0]) + np.array([0.0, 0.0, -2000.0])  # crowded
+    pos[:, 2] = rng.uniform(3000.0, 3600.0, pos.shape[0])
+
+    def stack(a: np.ndarray) -> np.ndarray:
+        return np.stack([a, a[::-1]])  # world 1: the slots reversed
+
+    kind = stack(state.kind[0])
+    base = dataclasses.replace(
+        state, pos=stack(pos), vel=stack(state.vel[0]), kind=kind,
+        active=stack(rng.random(pos.shape[0]) > 0.1), speed=stack(state.speed[0]),
+        psi=stack(state.psi[0]), theta=stack(state.theta[0]), psi_cmd=stack(state.psi_cmd[0]),
+        theta_cmd=stack(state.theta_cmd[0]), vel_cmd=stack(state.vel_cmd[0]),
+        wp_index=stack(state.wp_index[0]), level=stack(state.level[0]),
+    )  # fmt: skip
+    plan2 = dataclasses.replace(
+        plan, start=stack(plan.start[0]), waypoints=stack(plan.waypoints[0]),
+        n_waypoints=stack(plan.n_waypoints[0]),
+    )  # fmt: skip
+    accs = [
+        MetricsAccumulator(base, plan2, SimParams(kernels=k))  # type: ignore[arg-type]
+        for k in ("numpy", "compiled")
+    ]
+    for t in range(6):
+        now = dataclasses.replace(base, pos=base.pos + rng.normal(0, 300.0, base.pos.shape))
+        for acc in accs:
+            acc.update_pairs(now, 1.0 + 0.1 * t)
+    a, b = accs
+    assert a.los_events.sum() > 50 and a.nmac_events.sum() > 5 and (a.los_events[:, 1] > 0).all()
+    for name in ("los_events", "nmac_events", "time_in_los", "prev_los", "prev_nmac", "in_los"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    for name in ("keys", "min_h", "min_v", "los", "nmac"):
+        assert getattr(a.sparse, name).tobytes() == getattr(b.sparse, name).tobytes(), name

@@ -22,6 +22,7 @@ import numpy as np
 from hasim.dynamics.state import AircraftState, FlightPlan
 from hasim.geometry.pruning import pairs_within
 from hasim.geometry.track import track_offsets
+from hasim.kernels import as_contiguous
 from hasim.sim.params import SimParams
 from hasim.types import BoolArray, FloatArray, IntArray
 
@@ -163,6 +164,7 @@ class MetricsAccumulator:
             from hasim.kernels import import_kernels
 
             self.kernels = import_kernels("hasim.sim.metrics_kernel")
+            (self.verts,) = as_contiguous(np.float64, self.verts)
         self.los_events = np.zeros((w, 3), np.int64)
         self.nmac_events = np.zeros((w, 3), np.int64)
         self.time_in_los = np.zeros((w, 3))
@@ -203,9 +205,11 @@ class MetricsAccumulator:
             pw, pk = np.nonzero(los)
             pi, pj = self.iu[pk], self.ju[pk]
             hh, vv = h[pw, pk], v[pw, pk]
+        elif self.kernels is not None:
+            self._fold_pairs_compiled(state, dt)
+            return
         else:
-            near = pairs_within if self.kernels is None else self.kernels.pairs_within
-            pw, pi, pj = near(state.pos, state.active, 2 * p.los_h_m, 2 * p.los_v_m)
+            pw, pi, pj = pairs_within(state.pos, state.active, 2 * p.los_h_m, 2 * p.los_v_m)
             d = state.pos[pw, pj] - state.pos[pw, pi]
             hh = np.hypot(d[:, 0], d[:, 1])
             vv = np.abs(d[:, 2])
@@ -232,6 +236,17 @@ class MetricsAccumulator:
         self.in_los[pw, pi] = True
         self.in_los[pw, pj] = True
 
+    def _fold_pairs_compiled(self, state: AircraftState, dt: float) -> None:
+        """:meth:`update_pairs` of large worlds by :func:`hasim.sim.metrics_kernel.fold_pairs`."""
+        p, sp = self.params, self.sparse
+        lim = np.array([2 * p.los_h_m, 2 * p.los_v_m, p.los_h_m, p.los_v_m, p.nmac_h_m, p.nmac_v_m])
+        table, self.prev_los, self.prev_nmac, self.in_los = self.kernels.fold_pairs(
+            *as_contiguous(np.float64, state.pos), *as_contiguous(bool, state.active),
+            self.kind, lim, float(dt), (sp.keys, sp.min_h, sp.min_v, sp.los, sp.nmac),
+            self.prev_los, self.prev_nmac, self.los_events, self.nmac_events, self.time_in_los,
+        )  # fmt: skip
+        sp.keys, sp.min_h, sp.min_v, sp.los, sp.nmac = table
+
     def update(
         self,
         prev: AircraftState,
@@ -242,15 +257,18 @@ class MetricsAccumulator:
     ) -> None:
         """Fold in one step from ``prev`` to ``state``."""
         moved = prev.active
-        step = np.linalg.norm(state.pos - prev.pos, axis=-1)
-        self.flown += np.where(moved, step, 0.0)
-        self.active_time += np.where(moved, dt, 0.0)
         if self.kernels is None:
+            step = np.linalg.norm(state.pos - prev.pos, axis=-1)
+            self.flown += np.where(moved, step, 0.0)
+            self.active_time += np.where(moved, dt, 0.0)
             dist, _, dz = polyline_offsets(state.pos, self.verts)
+            self.dev_sum += np.where(moved, dist * dt, 0.0)
+            self.vdev_sum += np.where(moved, np.abs(dz) * dt, 0.0)
         else:
-            dist, dz = self.kernels.track_distance_height(state.pos, self.verts)
-        self.dev_sum += np.where(moved, dist * dt, 0.0)
-        self.vdev_sum += np.where(moved, np.abs(dz) * dt, 0.0)
+            self.kernels.fold_aircraft(
+                *as_contiguous(np.float64, prev.pos, state.pos), *as_contiguous(bool, moved),
+                self.verts, float(dt), self.flown, self.active_time, self.dev_sum, self.vdev_sum,
+            )  # fmt: skip
         self.clips += clipped
         self.uas_time = np.where(uas_done & np.isnan(self.uas_time), state.t, self.uas_time)
         self.update_pairs(state, dt)

@@ -24,7 +24,13 @@ import numpy as np
 from hasim.geometry.pruning_kernel import emit, pair_buffer, sorted_pairs
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["foot_distance_height", "pairs_within", "track_distance_height"]
+__all__ = [
+    "fold_aircraft",
+    "fold_pairs",
+    "foot_distance_height",
+    "pairs_within",
+    "track_distance_height",
+]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -121,3 +127,146 @@ def track_distance_height(p: FloatArray, verts: FloatArray) -> tuple[FloatArray,
             dist[w, a] = best
             height[w, a] = p[w, a, 2] - z_best
     return dist, height
+
+
+@numba.njit(cache=True, nogil=True)
+def fold_aircraft(
+    prev_pos: FloatArray,
+    pos: FloatArray,
+    moved: BoolArray,
+    verts: FloatArray,
+    dt: float,
+    flown: FloatArray,
+    active_time: FloatArray,
+    dev_sum: FloatArray,
+    vdev_sum: FloatArray,
+) -> None:
+    """The per-aircraft part of :meth:`hasim.sim.metrics.MetricsAccumulator.update`, in
+    place: distance flown (``np.linalg.norm``'s ``(x + y) + z``), time active, and the
+    time integrals of the horizontal and vertical distance to the plan
+    (:func:`track_distance_height`), for the aircraft that were active (``moved``)."""
+    n_w, n = moved.shape
+    for w in range(n_w):
+        for a in range(n):
+            if not moved[w, a]:
+                continue
+            dx = pos[w, a, 0] - prev_pos[w, a, 0]
+            dy = pos[w, a, 1] - prev_pos[w, a, 1]
+            dz = pos[w, a, 2] - prev_pos[w, a, 2]
+            flown[w, a] += np.sqrt((dx * dx + dy * dy) + dz * dz)
+            active_time[w, a] += dt
+            dist, z_foot = foot_distance_height(pos[w, a, 0], pos[w, a, 1], verts[w, a])
+            dev_sum[w, a] += dist * dt
+            vdev_sum[w, a] += abs(pos[w, a, 2] - z_foot) * dt
+
+
+@numba.njit(cache=True, nogil=True)
+def _merge_table(
+    keys: IntArray, table: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray]
+) -> tuple[tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray], IntArray]:
+    """The pair table (keys, min_h, min_v, los, nmac) with the sorted ``keys`` it lacks
+    inserted in order (minima inf, counts 0), and the slot of every key in it."""
+    t_keys, t_h, t_v, t_los, t_nmac = table
+    t, m = t_keys.size, keys.size
+    n_new, q = 0, 0
+    for p in range(m):
+        while q < t and t_keys[q] < keys[p]:
+            q += 1
+        if q == t or t_keys[q] != keys[p]:
+            n_new += 1
+    if n_new:
+        size = t + n_new
+        nk, nh, nv = np.empty(size, np.int64), np.empty(size), np.empty(size)
+        nl, nn = np.empty(size, np.int64), np.empty(size, np.int64)
+        q, o = 0, 0
+        for p in range(m + 1):
+            while q < t and (p == m or t_keys[q] < keys[p]):
+                nk[o], nh[o], nv[o], nl[o], nn[o] = t_keys[q], t_h[q], t_v[q], t_los[q], t_nmac[q]
+                q += 1
+                o += 1
+            if p < m and not (q < t and t_keys[q] == keys[p]):
+                nk[o], nh[o], nv[o], nl[o], nn[o] = keys[p], np.inf, np.inf, 0, 0
+                o += 1
+        t_keys, t_h, t_v, t_los, t_nmac = nk, nh, nv, nl, nn
+    slot = np.empty(m, np.int64)
+    q = 0
+    for p in range(m):
+        while t_keys[q] < keys[p]:
+            q += 1
+        slot[p] = q
+    return (t_keys, t_h, t_v, t_los, t_nmac), slot
+
+
+@numba.njit(cache=True, nogil=True)
+def _contains(sorted_keys: IntArray, q: int, key: int) -> tuple[bool, int]:
+    """Whether ``key`` is in ``sorted_keys``, scanning on from ``q`` (keys ascend)."""
+    while q < sorted_keys.size and sorted_keys[q] < key:
+        q += 1
+    return q < sorted_keys.size and sorted_keys[q] == key, q
+
+
+@numba.njit(cache=True, nogil=True)
+def fold_pairs(
+    pos: FloatArray,
+    active: BoolArray,
+    kind: IntArray,
+    lim: FloatArray,
+    dt: float,
+    table: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+    prev_los: IntArray,
+    prev_nmac: IntArray,
+    los_events: IntArray,
+    nmac_events: IntArray,
+    time_in_los: FloatArray,
+) -> tuple[
+    tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray], IntArray, IntArray, BoolArray
+]:
+    """:meth:`hasim.sim.metrics.MetricsAccumulator.update_pairs` of large worlds.
+
+    The pairs within ``lim[0:2]`` (twice the LoS minima, :func:`pairs_within`) update
+    the sorted pair table's minima; the pairs in LoS (``lim[2:4]``) and NMAC
+    (``lim[4:6]``) count an event where they were not so at the previous instant
+    (``prev_los``, ``prev_nmac``), by world and pair type (``kind_i + kind_j``), and
+    add ``dt`` to the time in LoS in pair order (``np.add.at``'s order). Returns the
+    table, this instant's LoS and NMAC keys and the (W, N) aircraft in LoS; the
+    event arrays are updated in place.
+    """
+    n_w, n = active.shape
+    pw, pi, pj = pairs_within(pos, active, lim[0], lim[1])
+    m = pw.size
+    keys = (pw * n + pi) * n + pj
+    hh, vv = np.empty(m), np.empty(m)
+    for p in range(m):
+        w, i, j = pw[p], pi[p], pj[p]
+        hh[p] = np.hypot(pos[w, j, 0] - pos[w, i, 0], pos[w, j, 1] - pos[w, i, 1])
+        vv[p] = abs(pos[w, j, 2] - pos[w, i, 2])
+    table, slot = _merge_table(keys, table)
+    t_h, t_v, t_los, t_nmac = table[1], table[2], table[3], table[4]
+    for p in range(m):
+        t_h[slot[p]] = min(t_h[slot[p]], hh[p])
+        t_v[slot[p]] = min(t_v[slot[p]], vv[p])
+    los_keys, nmac_keys = np.empty(m, np.int64), np.empty(m, np.int64)
+    n_los, n_nmac, ql, qn = 0, 0, 0, 0
+    in_los = np.zeros((n_w, n), np.bool_)
+    for p in range(m):
+        if not (hh[p] < lim[2] and vv[p] < lim[3]):
+            continue
+        w, k = pw[p], keys[p]
+        pt = kind[w, pi[p]] + kind[w, pj[p]]
+        was, ql = _contains(prev_los, ql, k)
+        if not was:
+            los_events[w, pt] += 1
+            t_los[slot[p]] += 1
+        time_in_los[w, pt] += dt
+        if hh[p] < lim[4] and vv[p] < lim[5]:
+            was, qn = _contains(prev_nmac, qn, k)
+            if not was:
+                nmac_events[w, pt] += 1
+                t_nmac[slot[p]] += 1
+            nmac_keys[n_nmac] = k
+            n_nmac += 1
+        los_keys[n_los] = k
+        n_los += 1
+        in_los[w, pi[p]] = True
+        in_los[w, pj[p]] = True
+    return table, los_keys[:n_los], nmac_keys[:n_nmac], in_los
