@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 from conftest import make_plan, make_state
 from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan
 from hasim.io import UserError
-from hasim.kernels import kernels_available
+from hasim.kernels import import_kernels, kernels_available
 from hasim.pilots.base import PilotSet
 from hasim.pilots.level0 import Level0
 from hasim.saa import compiled
@@ -343,3 +343,37 @@ def test_dot3_sums_in_numpys_einsum_order() -> None:
     np.testing.assert_array_equal(out, ref)
     naive = (a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]) + a[:, 2] * b[:, 2]
     assert np.mean(naive != ref) > 0.1  # the order matters: (x + y) + z would not do
+
+
+@pytest.mark.parametrize("vertical", [True, False])
+def test_mvp_kernels_equal_mvp_resolve(vertical: bool) -> None:
+    """MVP.resolve_compiled against MVP.resolve on rows of every kind: grazing from
+    outside (the tangent correction), inside the sphere, head-on (|d_h| <= 10 m, the
+    right-turn substitute), r vertical or zero (the _right_unit fallbacks), relative
+    speed zero, level and climbing pairs, diverging pairs (no conflict: v_own + 0.0,
+    signed zeros kept): the same bits."""
+    from hasim.saa.mvp import MVP
+
+    rng = np.random.default_rng(12)
+    m = 4000
+    r = rng.normal(0, 9000.0, (m, 3))
+    v_own = rng.normal(0, 150.0, (m, 3))
+    v_int = rng.normal(0, 150.0, (m, 3))
+    q = m // 8
+    v_int[:q] = v_own[:q] - r[:q] / rng.uniform(20.0, 200.0, (q, 1))  # head-on: d_h = 0
+    r[q : 2 * q, :2] = 0.0  # straight above or below
+    r[2 * q : 2 * q + 50] = 0.0  # coincident
+    v_int[3 * q : 4 * q] = v_own[3 * q : 4 * q]  # no relative motion
+    v_own[4 * q : 5 * q, 2] = 0.0  # level own
+    v_int[4 * q : 5 * q, 2] = 0.0
+    v_own[5 * q : 5 * q + 40] = -0.0  # signed zeros
+    r[6 * q :] *= 0.2  # many inside the sphere
+    mvp = MVP(lookahead_s=300.0, vertical=vertical)
+    radius = 9260.0
+    ref = mvp.resolve(r, v_own, v_int, radius, np.full(m, 200.0))
+    got = mvp.resolve_compiled(r, v_own, v_int, radius)
+    assert ref.tobytes() == got.tobytes()
+    _, active = mvp.delta_v(r, v_own, v_int, radius)
+    assert 500 < active.sum() < m - 500 and np.isfinite(ref).all()
+    pre, args = import_kernels("hasim.saa.mvp_kernel").mvp_pre(r, v_own, v_int, radius, 10.0)
+    assert (args[0] > 0).sum() > 1000 and (pre[:, 9] == 10.0).sum() > 300  # graze, head-on

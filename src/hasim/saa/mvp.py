@@ -156,3 +156,20 @@ class MVP:
         """Commanded own velocity ``v_own + dv`` (M, 3), m/s (``speed`` is unused)."""
         dv, _ = self.delta_v(r, v_own, v_int, radius)
         return np.asarray(_as_rows(v_own) + dv, dtype=np.float64)
+
+    def resolve_compiled(
+        self, r: FloatArray, v_own: FloatArray, v_int: FloatArray, radius: float
+    ) -> FloatArray:
+        """:meth:`resolve` by :mod:`hasim.saa.mvp_kernel` (the same bits; the arcsines
+        of the tangent correction by numpy between its two kernels)."""
+        from hasim.kernels import as_contiguous, import_kernels
+
+        k = import_kernels("hasim.saa.mvp_kernel")
+        r, v_own, v_int = as_contiguous(np.float64, _as_rows(r), _as_rows(v_own), _as_rows(v_int))
+        pre, args = k.mvp_pre(r, v_own, v_int, float(radius), self.min_miss_m)
+        ang = np.arcsin(args[0]) - np.arcsin(args[1])
+        out: FloatArray = k.mvp_post(
+            r, v_own, v_int, float(radius), pre, ang, self.lookahead_s, self.t_min_s,
+            self.vertical,
+        )  # fmt: skip
+        return out
