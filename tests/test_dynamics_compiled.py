@@ -127,3 +127,23 @@ def test_plan_velocity_and_waypoint_sequencing_equal_the_reference() -> None:
         np.testing.assert_array_equal(r_idx, g_idx)
         np.testing.assert_array_equal(r_done, g_done)
         assert (r_idx > st_.wp_index).sum() > 30 and (r_idx == st_.wp_index).sum() > 100
+
+
+def test_uas_command_clip_equals_the_reference() -> None:
+    """dynamics_kernel.uas_command against clip_uas_command where UAS (the held
+    command elsewhere): speeds below, inside and above the band, climb and descent
+    beyond the limits, no horizontal part, a zero command; the same bits."""
+    from hasim.dynamics.dynamics_kernel import uas_command
+
+    rng = np.random.default_rng(6)
+    dyn = DynamicsParams()
+    v = rng.normal(0, 150.0, (3, 400, 3)) * np.array([1.0, 1.0, 0.3])
+    v[:, :30, :2] = 0.0
+    v[:, 30:40] = 0.0
+    v[:, 40:80, 2] *= 20.0
+    uas = rng.random((3, 400)) < 0.6
+    held = rng.normal(0, 100.0, v.shape)
+    lim = np.array([dyn.uas_max_descent_mps, dyn.uas_max_climb_mps, dyn.uas_min_speed_mps,
+                    dyn.uas_max_speed_mps])  # fmt: skip
+    ref = np.where(uas[..., None], clip_uas_command(v, dyn), held)
+    assert uas_command(v, uas, held, lim).tobytes() == ref.tobytes()

@@ -250,7 +250,8 @@ def test_absent_kernels_are_chosen_by_the_run_length(monkeypatch: pytest.MonkeyP
 
 
 def test_envelope_grid_choice_agrees_with_the_reference() -> None:
-    """feasible_command's compiled grid choice (free, fallback and inside-zone rows)."""
+    """feasible_command's compiled clip, check and grid choice (free, fallback and
+    inside-zone rows; commands without a horizontal part or beyond the limits)."""
     from hasim.saa.base import to_sphere_space
     from hasim.saa.envelope import Envelope, _conflict, _grid, clip_to_envelope, feasible_command
 
@@ -278,6 +279,17 @@ def test_envelope_grid_choice_agrees_with_the_reference() -> None:
     cand = _grid(env.take(rows), clip[rows], np.deg2rad(5.0), 3)
     c_conf, _, _ = _conflict(r_s[rows, None], to_sphere_space(cand, k), v_s[rows, None], radius, la)
     assert np.all(c_conf, axis=1).sum() > 5  # and some rows had no free command (fallback)
+    from hasim.saa.compiled import clip_check
+
+    v_deg = v_ideal.copy()
+    v_deg[:20, :2] = 0.0  # no horizontal part: +y at the clipped speed
+    v_deg[20:30] = -0.0
+    v_deg[30:60, 2] *= 40.0  # beyond the vertical limits
+    for v in (v_ideal, v_deg):
+        c_k, b_k = clip_check(v, env, r_s, v_s, k, radius, la)
+        c_n = clip_to_envelope(v, env)
+        b_n, _, _ = _conflict(r_s, to_sphere_space(c_n, k), v_s, radius, la)
+        assert c_k.tobytes() == c_n.tobytes() and np.array_equal(b_k, b_n)
 
 
 def test_cli_run_without_numba_exits_2_with_one_line(

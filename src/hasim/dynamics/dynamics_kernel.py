@@ -17,7 +17,7 @@ import numpy as np
 
 from hasim.types import BoolArray, FloatArray, Int8Array
 
-__all__ = ["step"]
+__all__ = ["step", "uas_command"]
 
 _TWO_PI: float = 2.0 * math.pi
 _MANNED: int = 0
@@ -137,3 +137,31 @@ def step(
                 else:
                     vc_o[w, a, 2] = 0.0
     return pos_o, vel_o, psi_o, th_o, thc_o, vc_o, v_u, clipped
+
+
+@numba.njit(cache=True, nogil=True)
+def uas_command(v_cmd: FloatArray, uas: BoolArray, held: FloatArray, lim: FloatArray) -> FloatArray:
+    """(W, N, 3) :func:`hasim.dynamics.integrate.clip_uas_command` of ``v_cmd`` where
+    ``uas``, ``held`` elsewhere; ``lim`` = (max descent, max climb, min speed, max
+    speed), m/s."""
+    n_w, n = uas.shape
+    out = np.empty((n_w, n, 3))
+    for w in range(n_w):
+        for a in range(n):
+            if not uas[w, a]:
+                out[w, a, 0], out[w, a, 1], out[w, a, 2] = (
+                    held[w, a, 0],
+                    held[w, a, 1],
+                    held[w, a, 2],
+                )
+                continue
+            vx, vy = v_cmd[w, a, 0], v_cmd[w, a, 1]
+            vz = min(max(v_cmd[w, a, 2], -lim[0]), lim[1])
+            h = np.hypot(vx, vy)
+            s_t = min(max(np.hypot(h, vz), lim[2]), lim[3])
+            h_t = np.sqrt(max(s_t * s_t - vz * vz, 0.0))
+            scale = h_t / h if h > 1e-12 else 0.0
+            out[w, a, 0] = vx * scale
+            out[w, a, 1] = vy * scale if h > 1e-12 else h_t
+            out[w, a, 2] = vz
+    return out

@@ -38,13 +38,18 @@ numba is imported on the first call only (it is the ``kernels`` extra); the kern
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from hasim.kernels import as_contiguous as _as
 from hasim.kernels import import_kernels
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["pick_grid", "scan_conflicts"]
+if TYPE_CHECKING:
+    from hasim.saa.envelope import Envelope
+
+__all__ = ["clip_check", "pick_grid", "scan_conflicts"]
 
 _KERNELS = "hasim.saa.scan_kernel"
 """The module of the kernels (imported by :func:`hasim.kernels.import_kernels`)."""
@@ -119,4 +124,28 @@ def pick_grid(
     out: IntArray = import_kernels(_KERNELS).pick(
         *_as(np.float64, cand, cand_s, v_ideal, r_s, v_int_s), float(radius), float(lookahead_s)
     )
+    return out
+
+
+def clip_check(
+    v_ideal: FloatArray,
+    env: Envelope,
+    r_s: FloatArray,
+    v_int_s: FloatArray,
+    z_scale: float,
+    radius: float,
+    lookahead_s: float,
+) -> tuple[FloatArray, BoolArray]:
+    """Steps 1-2 of :func:`hasim.saa.envelope.feasible_command`, compiled: the (M, 3)
+    commands clipped into the envelope (real space, m/s) and the (M,) rows whose clipped
+    command still enters the hold sphere within the look-ahead.
+
+    Raises:
+        hasim.kernels.NumbaMissingError: numba is not installed.
+    """
+    bounds = np.stack([env.speed_min, env.speed_max, env.vz_min, env.vz_max]).astype(np.float64)
+    out: tuple[FloatArray, BoolArray] = import_kernels(_KERNELS).clip_check(
+        *_as(np.float64, v_ideal, bounds, r_s, v_int_s), float(z_scale), float(radius),
+        float(lookahead_s),
+    )  # fmt: skip
     return out

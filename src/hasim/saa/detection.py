@@ -255,7 +255,9 @@ def sense_and_avoid(
 
 def _z_scaled(resolver: Resolver, z_scale: float) -> Resolver:
     """The resolver to use in sphere space (its ``with_z_scale`` hook, if it has one)."""
-    if not isinstance(resolver, Resolver):
+    # the Protocol's members, tested directly: isinstance on a runtime Protocol costs
+    # about 40 us, paid every step
+    if not (hasattr(resolver, "name") and callable(getattr(resolver, "resolve", None))):
         raise TypeError(f"resolver must implement hasim.saa.Resolver, got {type(resolver)!r}")
     hook = getattr(resolver, "with_z_scale", None)
     if callable(hook):  # resolvers that measure speeds in real space (Mujumdar)

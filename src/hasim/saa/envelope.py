@@ -184,14 +184,20 @@ def feasible_command(
         lookahead_s: look-ahead, s.
         env: the envelope of the M own aircraft.
         heading_step_rad: heading spacing of the fallback grid, rad.
-        compiled: choose among the grid with the compiled loop of
-            :func:`hasim.saa.compiled.pick_grid` (the same choice; needs numba).
+        compiled: clip and check (steps 1-2) and choose among the grid with the
+            compiled loops of :func:`hasim.saa.compiled.clip_check` and
+            :func:`hasim.saa.compiled.pick_grid` (the same bits; needs numba).
 
     Returns:
         (M, 3) command inside the envelope, m/s, real space.
     """
-    v_clip = clip_to_envelope(v_ideal, env)
-    bad, _, _ = _conflict(r_s, to_sphere_space(v_clip, z_scale), v_int_s, radius, lookahead_s)
+    if compiled:  # steps 1-2 in one loop, the same bits (hasim.saa.compiled.clip_check)
+        from hasim.saa.compiled import clip_check
+
+        v_clip, bad = clip_check(v_ideal, env, r_s, v_int_s, z_scale, radius, lookahead_s)
+    else:
+        v_clip = clip_to_envelope(v_ideal, env)
+        bad, _, _ = _conflict(r_s, to_sphere_space(v_clip, z_scale), v_int_s, radius, lookahead_s)
     if not np.any(bad):
         return v_clip
     out = v_clip.copy()

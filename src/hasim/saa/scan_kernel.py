@@ -14,7 +14,7 @@ from hasim.geometry.cpa import V_EPS
 from hasim.geometry.pruning_kernel import sweep_axis
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["detect1", "dot3", "pick", "scan", "sphere1"]
+__all__ = ["clip_check", "detect1", "dot3", "pick", "scan", "sphere1"]
 
 _V_EPS2: float = V_EPS * V_EPS
 _REL_SLACK: float = 1e-6
@@ -230,3 +230,37 @@ def pick(
                 best_any, best_score = c, score
         out[a] = best_free if best_free >= 0 else best_any
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def clip_check(
+    v: FloatArray,
+    env: FloatArray,
+    r_s: FloatArray,
+    v_int_s: FloatArray,
+    z_scale: float,
+    radius: float,
+    la: float,
+) -> tuple[FloatArray, BoolArray]:
+    """Steps 1-2 of :func:`hasim.saa.envelope.feasible_command`: each (M, 3) command
+    clipped into its envelope ``env`` (4, M) = (speed_min, speed_max, vz_min, vz_max)
+    (:func:`hasim.saa.envelope.clip_to_envelope`), and whether the clipped command
+    still conflicts (the envelope's ``_conflict``, :func:`detect1`)."""
+    m = v.shape[0]
+    out = np.empty((m, 3))
+    bad = np.empty(m, np.bool_)
+    for p in range(m):
+        vx, vy = v[p, 0], v[p, 1]
+        vz = min(max(v[p, 2], env[2, p]), env[3, p])
+        h = np.hypot(vx, vy)
+        s = min(max(np.hypot(h, vz), env[0, p]), env[1, p])
+        vz = min(max(vz, -s), s)
+        h_new = np.sqrt(max(s * s - vz * vz, 0.0))
+        scale = h_new / h if h > 1e-9 else 0.0
+        ox, oy = vx * scale, (vy * scale if h > 1e-9 else h_new)
+        out[p, 0], out[p, 1], out[p, 2] = ox, oy, vz
+        bad[p], _ = detect1(
+            r_s[p, 0], r_s[p, 1], r_s[p, 2], v_int_s[p, 0] - ox, v_int_s[p, 1] - oy,
+            v_int_s[p, 2] - vz * z_scale, radius, la,
+        )  # fmt: skip
+    return out, bad

@@ -280,8 +280,13 @@ class Stepper:
         self._latched: IntArray = np.full(state.active.shape, -1, dtype=np.int64)
         self._compiled = params.kernels == "compiled"
         self._guidance: Any = None  # hasim.saa.guidance_kernel on the compiled path
+        self._dynamics: Any = None  # hasim.dynamics.dynamics_kernel on the compiled path
         if self._compiled:
             self._guidance = import_kernels("hasim.saa.guidance_kernel")
+            self._dynamics = import_kernels("hasim.dynamics.dynamics_kernel")
+        dyn = params.dynamics
+        self._uas_limits = np.array([dyn.uas_max_descent_mps, dyn.uas_max_climb_mps,
+                                     dyn.uas_min_speed_mps, dyn.uas_max_speed_mps])  # fmt: skip
         # the compiled scan finds its own pairs
         self._saa_pairs = (
             None if self._compiled else _SaaPairs(state, _equipped(state, params), params)
@@ -339,7 +344,13 @@ class Stepper:
                 theta_eff = np.where(resolving, th_r, theta_eff)
         else:
             v_cmd = v_plan
-        vel_cmd = np.where(self._uas[..., None], clip_uas_command(v_cmd, dyn), state.vel_cmd)
+        if self._dynamics is None:
+            vel_cmd = np.where(self._uas[..., None], clip_uas_command(v_cmd, dyn), state.vel_cmd)
+        else:  # the same bits in one loop
+            vel_cmd = self._dynamics.uas_command(
+                *as_contiguous(np.float64, v_cmd), *as_contiguous(bool, self._uas),
+                *as_contiguous(np.float64, state.vel_cmd), self._uas_limits,
+            )  # fmt: skip
         c2 = time.perf_counter()
         prev = state
         state, clipped = step_dynamics(
