@@ -389,3 +389,37 @@ def test_mvp_kernels_equal_mvp_resolve(vertical: bool) -> None:
     assert 500 < active.sum() < m - 500 and np.isfinite(ref).all()
     pre, args = import_kernels("hasim.saa.mvp_kernel").mvp_pre(r, v_own, v_int, radius, 10.0)
     assert (args[0] > 0).sum() > 1000 and (pre[:, 9] == 10.0).sum() > 300  # graze, head-on
+
+
+_COMP = st.floats(-5e4, 5e4, allow_nan=False, allow_subnormal=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.tuples(*[_COMP] * 12), st.sampled_from([0.0, 1.0, 120.0, 300.0]))
+def test_the_pair_test_is_the_same_from_both_sides(x: tuple[float, ...], la: float) -> None:
+    """The scan tests each pair once for both directions: from j, r and v_rel are the
+    exact negations of i's, and the test gives the same bits (conflict, entry time)."""
+    from hasim.saa.scan_kernel import pair_test
+
+    pos = np.array([[x[0:3], x[3:6]]])
+    vel = np.array([[x[6:9], x[9:12]]]) * 0.01  # m/s
+    radius = 9260.0
+    a = pair_test(pos, vel, vel, 0, 0, 1, radius, la)
+    b = pair_test(pos, vel, vel, 0, 1, 0, radius, la)
+    assert a[0] == b[0] and np.float64(a[1]).tobytes() == np.float64(b[1]).tobytes()
+
+
+def test_the_pair_test_is_the_same_from_both_sides_on_conflicts() -> None:
+    """The same symmetry on 3000 seeded close pairs, most of them in conflict."""
+    from hasim.saa.scan_kernel import pair_test
+
+    rng = np.random.default_rng(21)
+    pos = rng.normal(0, 6e3, (3000, 2, 3))
+    vel = rng.normal(0, 200.0, (3000, 2, 3))
+    n_conf = 0
+    for k in range(3000):
+        a = pair_test(pos[k][None], vel[k][None], vel[k][None], 0, 0, 1, 9260.0, 300.0)
+        b = pair_test(pos[k][None], vel[k][None], vel[k][None], 0, 1, 0, 9260.0, 300.0)
+        assert a[0] == b[0] and np.float64(a[1]).tobytes() == np.float64(b[1]).tobytes()
+        n_conf += bool(a[0])
+    assert n_conf > 500

@@ -18,7 +18,14 @@ import numpy as np
 from hasim.geometry.pruning import _MAG_SLACK, _REL_SLACK
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["candidate_pairs", "emit", "pair_buffer", "sorted_pairs", "sweep_axis"]
+__all__ = [
+    "candidate_pairs",
+    "emit",
+    "pair_buffer",
+    "sorted_pairs",
+    "sweep_axis",
+    "sweep_order",
+]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -35,6 +42,22 @@ def sweep_axis(lo: FloatArray, hi: FloatArray, m: int) -> int:
         if sel < best_sel:
             best, best_sel = ax, sel
     return best
+
+
+@numba.njit(cache=True, nogil=True)
+def sweep_order(lo: FloatArray, hi: FloatArray, m: int) -> tuple[IntArray, FloatArray]:
+    """The first m boxes sorted (stably) by their lower bound on the most selective axis
+    :func:`sweep_axis`: the order, and the boxes in it as contiguous rows (lo, hi) x
+    (sweep axis, next axis, the one after), for a sweep that reads them in sequence."""
+    ax = sweep_axis(lo, hi, m)
+    b, c = (ax + 1) % 3, (ax + 2) % 3
+    order = np.argsort(lo[:m, ax], kind="mergesort")
+    sb = np.empty((m, 6))
+    for s in range(m):
+        q = order[s]
+        sb[s, 0], sb[s, 1], sb[s, 2] = lo[q, ax], lo[q, b], lo[q, c]
+        sb[s, 3], sb[s, 4], sb[s, 5] = hi[q, ax], hi[q, b], hi[q, c]
+    return order, sb
 
 
 @numba.njit(cache=True, nogil=True)
@@ -79,23 +102,14 @@ def _sweep(lo: FloatArray, hi: FloatArray, active: BoolArray, out: IntArray) -> 
         blo, bhi = np.empty((m, 3)), np.empty((m, 3))
         for s in range(m):
             blo[s], bhi[s] = lo[w, ids[s]], hi[w, ids[s]]
-        ax = sweep_axis(blo, bhi, m)
-        b, c = (ax + 1) % 3, (ax + 2) % 3
-        order = np.argsort(blo[:, ax], kind="mergesort")
-        for s_ in range(m):
-            s = order[s_]
-            top = bhi[s, ax]
-            for u_ in range(s_ + 1, m):
-                u = order[u_]
-                if blo[u, ax] > top:
+        order, sb = sweep_order(blo, bhi, m)
+        for s in range(m):
+            top, l1, l2, h1, h2 = sb[s, 3], sb[s, 1], sb[s, 2], sb[s, 4], sb[s, 5]
+            for u in range(s + 1, m):
+                if sb[u, 0] > top:
                     break
-                if (
-                    blo[s, b] <= bhi[u, b]
-                    and blo[u, b] <= bhi[s, b]
-                    and blo[s, c] <= bhi[u, c]
-                    and blo[u, c] <= bhi[s, c]
-                ):
-                    k = emit(out, k, w, ids[s], ids[u])
+                if l1 <= sb[u, 4] and sb[u, 1] <= h1 and l2 <= sb[u, 5] and sb[u, 2] <= h2:
+                    k = emit(out, k, w, ids[order[s]], ids[order[u]])
                     if k < 0:
                         return -1
     return k

@@ -11,7 +11,7 @@ import numba
 import numpy as np
 
 from hasim.geometry.cpa import V_EPS
-from hasim.geometry.pruning_kernel import sweep_axis
+from hasim.geometry.pruning_kernel import sweep_order
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["clip_check", "detect1", "dot3", "pick", "scan", "sphere1"]
@@ -133,30 +133,30 @@ def scan(
                 hi[a, ax] = a1 + half + slack
         if m < 2:
             continue
-        ax = sweep_axis(lo, hi, m)
-        o1, o2 = (ax + 1) % 3, (ax + 2) % 3
-        order = np.argsort(lo[:m, ax], kind="mergesort")
+        order, sb = sweep_order(lo, hi, m)
         for s in range(m):
-            a = order[s]
+            top, l1, l2, h1, h2 = sb[s, 3], sb[s, 1], sb[s, 2], sb[s, 4], sb[s, 5]
             for u in range(s + 1, m):
-                b = order[u]
-                if lo[b, ax] > hi[a, ax]:
+                if sb[u, 0] > top:
                     break
-                if lo[b, o1] > hi[a, o1] or lo[a, o1] > hi[b, o1]:
+                if sb[u, 1] > h1 or l1 > sb[u, 4] or sb[u, 2] > h2 or l2 > sb[u, 5]:
                     continue
-                if lo[b, o2] > hi[a, o2] or lo[a, o2] > hi[b, o2]:
-                    continue
+                a, b = order[s], order[u]
                 i, j = ids[a], ids[b]
+                if not (equipped[w, i] or equipped[w, j]):
+                    continue
+                # one test serves both directions: seen from j, r and v_rel are exactly
+                # negated (IEEE subtraction is antisymmetric) and every product, sum and
+                # root of the test then rounds to the same value
+                c, t = pair_test(p, v, v, w, i, j, radius, la)
+                if not c:
+                    continue
                 if equipped[w, i]:
-                    c, t = pair_test(p, v, v, w, i, j, radius, la)
-                    if c:
-                        n_conf[w] += 1
-                        offer(best_t, best_j, w, i, j, t)
+                    n_conf[w] += 1
+                    offer(best_t, best_j, w, i, j, t)
                 if equipped[w, j]:
-                    c, t = pair_test(p, v, v, w, j, i, radius, la)
-                    if c:
-                        n_conf[w] += 1
-                        offer(best_t, best_j, w, j, i, t)
+                    n_conf[w] += 1
+                    offer(best_t, best_j, w, j, i, t)
     chosen = np.full((n_w, n), -1, np.int64)
     chosen_plan = np.zeros((n_w, n), np.bool_)
     new_lat = np.full((n_w, n), -1, np.int64)
