@@ -159,3 +159,28 @@ def test_return_probe_worked_geometries() -> None:
     assert apart.traffic.tolist() == [[1, 1]] and apart.return_conflict.tolist() == [[0, 0]]
     far = observe(*two(20 * NM))
     assert far.return_conflict.tolist() == [[0, 0]] and far.traffic.tolist() == [[0, 0]]
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(
+        st.tuples(*[st.one_of(st.integers(-3, 3).map(lambda k: k * 1000.0),
+                              st.floats(-5e3, 5e3, allow_nan=False))] * 3),
+        min_size=2, max_size=6,
+    ),
+    st.tuples(*[st.floats(-6e3, 6e3, allow_nan=False)] * 3),
+)  # fmt: skip
+def test_compiled_track_offsets_equal_the_reference(
+    verts: list[tuple[float, float, float]], p: tuple[float, float, float]
+) -> None:
+    """track_offsets(compiled=True) against numpy on hypothesis polylines: lattice
+    vertices (ties between segments, repeated and vertical segments, points on a
+    vertex): every field bit for bit."""
+    pytest.importorskip("numba")
+    import dataclasses
+
+    v = np.array(verts)[None]
+    q = np.array(p)[None]
+    a, b = track_offsets(q, v), track_offsets(q, v, compiled=True)
+    for f in dataclasses.fields(a):
+        assert getattr(a, f.name).tobytes() == getattr(b, f.name).tobytes(), f.name

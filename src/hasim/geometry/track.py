@@ -60,11 +60,15 @@ class TrackOffsets:
     slope: FloatArray
 
 
-def track_offsets(p: FloatArray, verts: FloatArray) -> TrackOffsets:
+def track_offsets(p: FloatArray, verts: FloatArray, compiled: bool = False) -> TrackOffsets:
     """Offsets of points ``p`` (..., 3) from polylines ``verts`` (..., K+1, 3), all SI.
 
     Repeated vertices give empty segments, which never win against a real one.
+    ``compiled``: the feet by :func:`hasim.geometry.track_kernel.track_parts` (numba;
+    the two arctan2 by numpy), the same bits.
     """
+    if compiled:
+        return _track_offsets_compiled(p, verts)
     a = verts[..., :-1, :2]
     b = verts[..., 1:, :2]
     ab = b - a
@@ -96,3 +100,17 @@ def track_offsets(p: FloatArray, verts: FloatArray) -> TrackOffsets:
     course = np.where(real, np.arctan2(ex, ey), 0.0)
     slope = np.where(real, np.arctan2(pick(zb - za), safe), 0.0)
     return TrackOffsets(dist, prog, p[..., 2] - z_foot, cross, course, slope)
+
+
+def _track_offsets_compiled(p: FloatArray, verts: FloatArray) -> TrackOffsets:
+    from hasim.kernels import as_contiguous, import_kernels
+
+    shape = p.shape[:-1]
+    flat_p, flat_v = as_contiguous(
+        np.float64, p.reshape(-1, 3), verts.reshape(-1, *verts.shape[-2:])
+    )
+    out, real = import_kernels("hasim.geometry.track_kernel").track_parts(flat_p, flat_v)
+    course = np.where(real, np.arctan2(out[4], out[5]), 0.0)
+    slope = np.where(real, np.arctan2(out[6], out[7]), 0.0)
+    f = [x.reshape(shape) for x in (out[0], out[1], out[2], out[3], course, slope)]
+    return TrackOffsets(*f)

@@ -198,9 +198,10 @@ def observe(
             sweep-and-prune candidates that can meet the LoS cylinder within the
             window (:func:`hasim.geometry.pruning.candidate_pairs`, a proven superset
             of the detectable pairs), ``"auto"`` dense for N <= 64. Identical results.
-        kernels: the pruned path's candidate pairs by numpy (the reference) or by
-            :func:`hasim.geometry.pruning_kernel.candidate_pairs` (numba; the same
-            pairs, so the same observation).
+        kernels: the pruned path's candidate pairs and the offsets from the planned
+            track by numpy (the reference) or by numba
+            (:func:`hasim.geometry.pruning_kernel.candidate_pairs`,
+            :func:`hasim.geometry.track_kernel.track_parts`): the same bits.
 
     Returns:
         The :class:`Observation`, every field (W, N). Signs (heading clockwise from
@@ -215,7 +216,7 @@ def observe(
     P, V = soa(state.pos), soa(state.vel)
     psi, theta = heading_pitch(V)
     F = frames(psi, theta)
-    trk = track_offsets(state.pos, plan.polyline())
+    trk = track_offsets(state.pos, plan.polyline(), compiled=kernels == "compiled")
     back = on_track(P, V, trk)
     if method == "auto":
         method = "dense" if n <= AUTO_ALL_PAIRS_MAX_N else "pruned"
