@@ -46,6 +46,28 @@ m.pairs_within(z3, b, 1.0, 1.0)
 m.track_distance_height(z3, np.zeros((1, 3, 2, 3)))
 d.step(z3, z3, z2 + 1, z2, z2, np.zeros((1, 3), np.int8), b, z2, z2, z3, z2, z3,
        0.9, 0.8, 1.0, 0.3, 1.0, -1.0, 1e5)
+d.uas_command(z3, b, z3, np.ones(4))
+s.clip_check(np.zeros((2, 3)), np.ones((4, 2)), np.ones((2, 3)), np.zeros((2, 3)), 2.0, 1.0, 9.0)
+i3 = np.zeros((1, 3), np.int64)
+g = import_kernels("hasim.saa.guidance_kernel")
+g.plan_velocity(z3, np.zeros((1, 3, 2, 3)), i3, i3 + 1, z2 + 1, z2, z2, i3, 1.0, 1.0)
+g.advance_waypoints(z3, z3, i3, np.zeros((1, 3, 2, 3)), i3 + 1, 10.0)
+v = import_kernels("hasim.saa.mvp_kernel")
+r2 = np.ones((2, 3))
+pre, args = v.mvp_pre(r2, r2 * 0, r2 * 0, 1.0, 0.1)
+v.mvp_post(r2, r2 * 0, r2 * 0, 1.0, pre, args[0], 10.0, 1.0, True)
+m.fold_aircraft(z3, z3, b, np.zeros((1, 3, 2, 3)), 1.0, z2, z2, z2, z2)
+e0 = np.empty(0, np.int64)
+m.fold_pairs(z3, b, i3, np.ones(6), 1.0, (e0, np.empty(0), np.empty(0), e0, e0), e0, e0,
+             i3, i3, z2)
+import_kernels("hasim.geometry.pruning_kernel").candidate_pairs(z3, z3, b, 1.0, 1.0, 5.0)
+import_kernels("hasim.geometry.track_kernel").track_parts(np.zeros((3, 3)), np.zeros((3, 2, 3)))
+k = import_kernels("hasim.studies.airspace.encounter_kernel")
+k.scan_reference(z3, b, 0.0, np.array([1]), np.ones((1, 3, 1), bool), np.ones(5),
+                 np.zeros((1, 3, 1)), np.zeros((1, 3, 1)), np.zeros((1, 3, 1)))
+k.track_encounters(z3, b, 0.0, 1.0, np.zeros((3, 1), np.int64), np.zeros((2, 1)),
+                   np.zeros((1, 2, 3)), np.zeros((1, 2, 3)), np.ones(8), np.zeros((3, 1)),
+                   np.zeros((2, 1), bool), np.zeros((2, 1)), np.zeros((3, 2)))
 print(f"{time.perf_counter() - t0:.2f}")
 """
 

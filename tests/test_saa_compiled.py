@@ -383,7 +383,7 @@ def test_mvp_kernels_equal_mvp_resolve(vertical: bool) -> None:
     mvp = MVP(lookahead_s=300.0, vertical=vertical)
     radius = 9260.0
     ref = mvp.resolve(r, v_own, v_int, radius, np.full(m, 200.0))
-    got = mvp.resolve_compiled(r, v_own, v_int, radius)
+    got = mvp.resolve_compiled(r, v_own, v_int, radius, np.full(m, 200.0))
     assert ref.tobytes() == got.tobytes()
     _, active = mvp.delta_v(r, v_own, v_int, radius)
     assert 500 < active.sum() < m - 500 and np.isfinite(ref).all()
@@ -423,3 +423,58 @@ def test_the_pair_test_is_the_same_from_both_sides_on_conflicts() -> None:
         assert a[0] == b[0] and np.float64(a[1]).tobytes() == np.float64(b[1]).tobytes()
         n_conf += bool(a[0])
     assert n_conf > 500
+
+
+def _resolver_rows(seed: int, m: int, q: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(r, v_own, v_int) rows for a resolver: random, then rows 0..q head-on along r,
+    rows 2q..3q without relative motion, 30 coincident from 3q."""
+    rng = np.random.default_rng(seed)
+    r = rng.normal(0, 9000.0, (m, 3))
+    v_own = rng.normal(0, 150.0, (m, 3))
+    v_int = rng.normal(0, 150.0, (m, 3))
+    v_int[:q] = v_own[:q] - r[:q] * rng.uniform(0.005, 0.05, (q, 1))
+    v_int[2 * q : 3 * q] = v_own[2 * q : 3 * q]
+    r[3 * q : 3 * q + 30] = 0.0
+    return r, v_own, v_int
+
+
+def test_fasano_kernels_equal_fasano_resolve() -> None:
+    """Fasano.resolve_compiled (SAA1) against Fasano.resolve: rows outside and inside
+    the sphere, head-on (the _right_unit fallback, r vertical or not), zero relative
+    velocity, coincident aircraft, rows outside the cone (v_own kept): the same bits."""
+    from hasim.saa.fasano import Fasano
+
+    m, q = 4000, 500
+    r, v_own, v_int = _resolver_rows(14, m, q)
+    r[q : q + 100, :2] = 0.0  # vertical line of sight
+    v_int[q : q + 100] = v_own[q : q + 100] - r[q : q + 100] * 0.01
+    r[4 * q :] *= 0.3  # many inside the sphere
+    radius = 9260.0
+    f = Fasano()
+    ref = f.resolve(r, v_own, v_int, radius, np.full(m, 200.0))
+    got = f.resolve_compiled(r, v_own, v_int, radius, np.full(m, 200.0))
+    assert ref.tobytes() == got.tobytes()
+    changed = np.any(ref != v_own, axis=1)
+    assert 1000 < changed.sum() < m - 500 and changed[:q].sum() > 300  # head-on resolved
+
+
+@pytest.mark.parametrize(
+    ("mode", "z_scale"), [("relative", 30.38), ("relative", 1.0), ("absolute", 30.38)]
+)
+def test_mujumdar_kernel_equals_mujumdar_resolve(mode: str, z_scale: float) -> None:
+    """Mujumdar.resolve_compiled (SAA2) against Mujumdar.resolve: rows ahead and
+    behind, head-on (the _right_unit fallback), zero relative velocity, coincident,
+    intruders faster than the own speed (no root of the speed condition): the same
+    bits."""
+    from hasim.saa.mujumdar import Mujumdar
+
+    m, q = 4000, 500
+    r, v_own, v_int = _resolver_rows(15, m, q)
+    v_int[4 * q : 5 * q] *= 4.0  # fast intruders
+    speed = np.random.default_rng(16).uniform(100.0, 250.0, m)
+    f = Mujumdar(mode, z_scale)  # type: ignore[arg-type]
+    ref = f.resolve(r, v_own, v_int, 9260.0, speed)
+    got = f.resolve_compiled(r, v_own, v_int, 9260.0, speed)
+    assert ref.tobytes() == got.tobytes()
+    changed = np.any(ref != v_own, axis=1)
+    assert 1000 < changed.sum() < m - 500 and changed[:q].sum() > 300  # head-on resolved

@@ -298,7 +298,8 @@ def resolve_chosen(
             with ``own_volumes = True`` (``daa_bands``: it resolves against the DO-365
             volumes, not the ellipsoid) is only clipped to it.
         compiled: the envelope's grid choice by the compiled loop (same choice), and
-            the resolver's ``resolve_compiled`` where it has one (MVP; same bits).
+            the resolver's ``resolve_compiled`` where it has one (SAA1, SAA2, MVP;
+            the same bits).
 
     Returns:
         (W, N, 3) commanded velocity, m/s, real space: ``v_plan`` bit for bit on every
@@ -313,10 +314,11 @@ def resolve_chosen(
     v_int = vel_s[cw, cj]
     base = np.where(use_plan[:, None], plan_s[cw, ci], vel_s[cw, ci])
     fast = getattr(resolver, "resolve_compiled", None) if compiled else None
-    if fast is not None:  # a resolver with kernels of its own (MVP): the same bits
-        v_res = fast(r, base, v_int, params.hold_radius_m)
+    spd = np.asarray(speed)[cw, ci]
+    if fast is not None:  # a resolver with kernels of its own (SAA1, SAA2, MVP): same bits
+        v_res = fast(r, base, v_int, params.hold_radius_m, spd)
     else:
-        v_res = resolver.resolve(r, base, v_int, params.hold_radius_m, np.asarray(speed)[cw, ci])
+        v_res = resolver.resolve(r, base, v_int, params.hold_radius_m, spd)
     v_real = from_sphere_space(v_res, k)
     if envelope is not None and not getattr(resolver, "own_volumes", False):
         v_real = feasible_command(

@@ -107,3 +107,22 @@ class Fasano:
         v_rel_new = _dot(v_rel, u)[:, None] * u
         out = np.where(active[:, None], v_rel_new + v_int, v_own)
         return np.asarray(out, dtype=np.float64)
+
+    def resolve_compiled(
+        self, r: FloatArray, v_own: FloatArray, v_int: FloatArray, radius: float, speed: FloatArray
+    ) -> FloatArray:
+        """:meth:`resolve` by :mod:`hasim.saa.fasano_kernel` (the same bits; the two
+        arctan2 by numpy between its kernels; ``speed`` unused)."""
+        from hasim.kernels import as_contiguous, import_kernels
+
+        k = import_kernels("hasim.saa.fasano_kernel")
+        r, v_own, v_int = as_contiguous(np.float64, _as_rows(r), _as_rows(v_own), _as_rows(v_int))
+        pn, along, rn = k.fasano_pre(r, v_own, v_int)
+        zeta = np.arctan2(pn, along)
+        eta = np.where(
+            rn < radius,
+            0.5 * np.pi,
+            np.arctan2(radius, np.sqrt(np.maximum(rn * rn - radius * radius, 0.0))),
+        )
+        out: FloatArray = k.fasano_post(r, v_own, v_int, zeta, eta)
+        return out

@@ -149,3 +149,21 @@ class Mujumdar:
             out = v_int + lam[:, None] * g
         res = np.where(active[:, None], out, v_own)
         return np.asarray(res, dtype=np.float64)
+
+    def resolve_compiled(
+        self, r: FloatArray, v_own: FloatArray, v_int: FloatArray, radius: float, speed: FloatArray
+    ) -> FloatArray:
+        """:meth:`resolve` by :func:`hasim.saa.mujumdar_kernel.mujumdar` (the same bits)."""
+        from hasim.kernels import as_contiguous, import_kernels
+
+        k = import_kernels("hasim.saa.mujumdar_kernel")
+        rows = _as_rows(v_own).shape[:1]
+        r, v_own, v_int, spd = as_contiguous(
+            np.float64, _as_rows(r), _as_rows(v_own), _as_rows(v_int),
+            np.broadcast_to(np.asarray(speed, dtype=np.float64), rows),
+        )  # fmt: skip
+        inv_z = float(np.array([1.0, 1.0, 1.0 / self.z_scale])[2])
+        out: FloatArray = k.mujumdar(
+            r, v_own, v_int, float(radius), spd, inv_z, self.mode == "absolute"
+        )
+        return out

@@ -158,10 +158,10 @@ class MVP:
         return np.asarray(_as_rows(v_own) + dv, dtype=np.float64)
 
     def resolve_compiled(
-        self, r: FloatArray, v_own: FloatArray, v_int: FloatArray, radius: float
+        self, r: FloatArray, v_own: FloatArray, v_int: FloatArray, radius: float, speed: FloatArray
     ) -> FloatArray:
         """:meth:`resolve` by :mod:`hasim.saa.mvp_kernel` (the same bits; the arcsines
-        of the tangent correction by numpy between its two kernels)."""
+        of the tangent correction by numpy between its two kernels; ``speed`` unused)."""
         from hasim.kernels import as_contiguous, import_kernels
 
         k = import_kernels("hasim.saa.mvp_kernel")

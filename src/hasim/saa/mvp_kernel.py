@@ -21,23 +21,26 @@ from hasim.saa.base import PAR_EPS
 from hasim.saa.scan_kernel import dot3, sphere1
 from hasim.types import FloatArray
 
-__all__ = ["mvp_post", "mvp_pre"]
+__all__ = ["mvp_post", "mvp_pre", "right_unit"]
 
 _V_EPS2: float = V_EPS * V_EPS
 
 
 @numba.njit(cache=True, nogil=True)
-def _left(rx: float, ry: float, rz: float, wx: float, wy: float, wz: float) -> tuple[float, float]:
-    """Horizontal part of ``-_right_unit(r, w)`` (:func:`hasim.saa.base._right_unit`)."""
+def right_unit(
+    rx: float, ry: float, rz: float, wx: float, wy: float, wz: float
+) -> tuple[float, float, float]:
+    """:func:`hasim.saa.base._right_unit` of one row (``np.cross`` with ``z^`` written
+    out, its multiplications by 0 and 1 included)."""
     ax, ay, az = ry * 1.0 - rz * 0.0, rz * 0.0 - rx * 1.0, rx * 0.0 - ry * 0.0
     bx, by, bz = wy * 1.0 - wz * 0.0, wz * 0.0 - wx * 1.0, wx * 0.0 - wy * 0.0
     na = np.sqrt(dot3(ax, ay, az, ax, ay, az))
     nb = np.sqrt(dot3(bx, by, bz, bx, by, bz))
     if na > PAR_EPS * np.sqrt(dot3(rx, ry, rz, rx, ry, rz)):
-        return -(ax / na), -(ay / na)
+        return ax / na, ay / na, az / na
     if nb > PAR_EPS * np.sqrt(dot3(wx, wy, wz, wx, wy, wz)):
-        return -(bx / nb), -(by / nb)
-    return -1.0, -0.0
+        return bx / nb, by / nb, bz / nb
+    return 1.0, 0.0, 0.0
 
 
 @numba.njit(cache=True, nogil=True)
@@ -64,8 +67,8 @@ def mvp_pre(
         dist_h = np.hypot(rx, ry)
         dhx, dhy = dx, dy
         if dh <= min_miss:
-            lx, ly = _left(rx, ry, rz, -vx, -vy, -vz)
-            dhx, dhy, dh = min_miss * lx, min_miss * ly, min_miss
+            ux, uy, _ = right_unit(rx, ry, rz, -vx, -vy, -vz)
+            dhx, dhy, dh = min_miss * -ux, min_miss * -uy, min_miss  # left of r
         graze = radius < dist_h and dh < dist_h
         safe = dist_h if graze else 1.0
         args[0, p] = radius / safe if graze else 0.0
