@@ -315,14 +315,21 @@ def test_cli_run_without_numba_exits_2_with_one_line(
 
 @pytest.mark.parametrize(
     ("mode", "resolver", "pilots"),
-    [("shared", "fasano", "level0"), ("uas", "mvp", "level0"), ("manned", "mvp", "trained")],
+    [
+        ("shared", "fasano", "level0"),
+        ("uas", "mvp", "level0"),
+        ("manned", "mvp", "trained"),
+        ("shared", "mujumdar", "trained"),
+        ("uas", "fasano", "daa"),
+    ],
 )
 def test_airspace_runs_with_compiled_kernels_give_the_same_summary(
     mode: str, resolver: str, pilots: str
 ) -> None:
     """The study's run kind: kernels = "compiled" changes nothing but the time, and an
     absent field keeps the run id of every existing study. With trained pilots the
-    observation's candidate pairs and the encounter recorders are compiled too."""
+    observation's candidate pairs and offsets and the encounter recorders are compiled
+    too; "daa": trained pilots and the DO-365 monitor (its well-clear kernels) on 6 UAS."""
     import json
 
     from hasim.runner.runs import make_kind_run
@@ -331,14 +338,19 @@ def test_airspace_runs_with_compiled_kernels_give_the_same_summary(
 
     # trained pilots: more than 64 aircraft, so the observation takes the pruned path
     traffic = QUICK_TRAFFIC if pilots == "level0" else {**QUICK_TRAFFIC, "n_manned": 80}
-    base = {"mode": mode, "resolver": resolver, "pilots": pilots, "traffic": traffic,
-            "duration_s": QUICK_DURATION_S}  # fmt: skip
+    base: dict[str, object] = {"mode": mode, "resolver": resolver, "pilots": pilots,
+                               "traffic": traffic, "duration_s": QUICK_DURATION_S}  # fmt: skip
+    if pilots == "daa":
+        traffic = {**traffic, "uas": {**QUICK_TRAFFIC.get("uas", {}), "count": 6}}
+        base.update(pilots="trained", traffic=traffic, daa={"alerting": "DO_365B_no_SUM"})
     docs = []
     for extra in ({}, {"kernels": "compiled"}):
         s = simulate_airspace(parse_airspace_run({**base, **extra}), 3).summary
         s.pop("timings")
         docs.append(json.dumps(s, sort_keys=True))
     assert docs[0] == docs[1] and '"los_events"' in docs[0] and '"n_encounters"' in docs[0]
+    if pilots == "daa":
+        assert '"daa_' in docs[0]
     plain = make_kind_run("airspace", base, 3, {})
     numpy = make_kind_run("airspace", {**base, "kernels": "numpy"}, 3, {})
     assert "kernels" not in plain.resolved() and plain.run_id != numpy.run_id

@@ -131,3 +131,44 @@ def test_symmetric_monotone_and_sampled(x: tuple[float, ...], dthr_nm: float, tt
         assert not inside[(t < t_in - margin) | (t > t_out + margin)].any()
     else:
         assert not inside[(t > 1e-6) & (t < 150.0 - 1e-6)].any() or t_out - t_in < 1e-6
+
+
+def _same_as_the_kernels(s: np.ndarray, v: np.ndarray, vols: list[WellClearVolume]) -> int:
+    """wellclear_kernel against wcv_interval and wcv, bit for bit; the violations seen."""
+    from hasim.geometry.wellclear_kernel import wcv_intervals, wcv_now
+
+    rows = np.array([[x.dthr_m, x.zthr_m, x.tthr_s, x.tcoa_s] for x in vols])
+    out = wcv_intervals(s, v, rows, 180.0)
+    seen = 0
+    for k, vol in enumerate(vols):
+        t_in, t_out = wcv_interval(s, v, vol, 180.0)
+        assert t_in.tobytes() == out[k, 0].tobytes() and t_out.tobytes() == out[k, 1].tobytes()
+        assert np.array_equal(wcv_now(s, v, rows[k]), wcv(s, v, vol))
+        seen += int((t_in < t_out).sum())
+    return seen
+
+
+_VOLS = [DO365_PHASE_I, WellClearVolume(0.5 * NM, 250.0 * FT, 0.0, 20.0)]
+
+
+@settings(max_examples=200, deadline=None)
+@given(vectors)
+def test_compiled_well_clear_equals_the_reference(x: tuple[float, ...]) -> None:
+    """The well-clear kernels on hypothesis states (level, still, inside, passing)."""
+    pytest.importorskip("numba")
+    s, v = np.array([x[:3]]), np.array([x[3:]])
+    _same_as_the_kernels(s, v, _VOLS)
+
+
+def test_compiled_well_clear_equals_the_reference_on_seeded_pairs() -> None:
+    """The same on 20000 seeded pairs with level, horizontally still, motionless and
+    coincident rows, for a time-threshold volume and a TCOA one."""
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(0)
+    s, v = rng.normal(0, 5000.0, (20000, 3)), rng.normal(0, 150.0, (20000, 3))
+    s[:2000, 2] = rng.normal(0, 100.0, 2000)
+    v[2000:3000, 2] = 0.0
+    v[3000:3500, :2] = 0.0
+    v[3500:3600] = 0.0
+    s[4000:4100] = 0.0
+    assert _same_as_the_kernels(s, v, _VOLS) > 500

@@ -48,6 +48,7 @@ __all__ = [
     "level_intervals",
     "raw_alert_levels",
     "raw_levels",
+    "volume_row",
 ]
 
 Region = Literal["NONE", "FAR", "MID", "NEAR"]
@@ -136,11 +137,29 @@ hysteresis 5 s, persistence 4 s)."""
 
 
 def level_intervals(
-    s: FloatArray, v: FloatArray, params: AlertingParams
+    s: FloatArray, v: FloatArray, params: AlertingParams, compiled: bool = False
 ) -> list[tuple[FloatArray, FloatArray]]:
     """Each alert level's interval of violation within the look-ahead, (t_in, t_out) of
-    :func:`~hasim.geometry.wellclear.wcv_interval`, level 1 first: (P,) arrays each."""
+    :func:`~hasim.geometry.wellclear.wcv_interval`, level 1 first: (P,) arrays each.
+
+    ``compiled``: by :func:`hasim.geometry.wellclear_kernel.wcv_intervals` (numba; the
+    same bits).
+    """
+    if compiled:
+        from hasim.kernels import as_contiguous, import_kernels
+
+        vols = np.array([volume_row(lvl.volume) for lvl in params.alerter.levels])
+        s, v = as_contiguous(np.float64, s, v)
+        out = import_kernels("hasim.geometry.wellclear_kernel").wcv_intervals(
+            s, v, vols, float(params.lookahead_s)
+        )
+        return [(out[k, 0], out[k, 1]) for k in range(out.shape[0])]
     return [wcv_interval(s, v, lvl.volume, params.lookahead_s) for lvl in params.alerter.levels]
+
+
+def volume_row(vol: WellClearVolume) -> tuple[float, float, float, float]:
+    """(DTHR, ZTHR, TTHR, TCOA) of a volume, the layout of the well-clear kernels."""
+    return (vol.dthr_m, vol.zthr_m, vol.tthr_s, vol.tcoa_s)
 
 
 def raw_levels(

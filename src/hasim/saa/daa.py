@@ -35,6 +35,7 @@ from hasim.geometry.frames import (
     latlon_to_tangent_orthographic,
 )
 from hasim.geometry.wellclear import horizontal_miss_distance, tau_mod, wcv
+from hasim.kernels import as_contiguous, import_kernels
 from hasim.saa.alerting import (
     DO_365B_NO_SUM,
     DWC_NON_COOP,
@@ -43,6 +44,7 @@ from hasim.saa.alerting import (
     AlertingParams,
     level_intervals,
     raw_levels,
+    volume_row,
 )
 from hasim.saa.bands import DO_365B_BANDS, BandsParams
 from hasim.saa.daa_bands import BandsLog
@@ -58,6 +60,8 @@ ALERTING_PRESETS: dict[str, AlertingParams] = {
 }
 """``[daa] alerting`` names: DAIDALUS v2.0.4's DO_365B_no_SUM.conf with its alerters 1-3."""
 
+_WCV = "hasim.geometry.wellclear_kernel"
+"""The well-clear kernels (``compiled``)."""
 _VELOCITY_STEP_S = 10.0  # DAIDALUS's ENUProjection: velocities from 10 s of flight
 
 
@@ -103,9 +107,15 @@ class DaaMonitor:
     """The DAA alerting of one run (module doc); :meth:`update` at every instant."""
 
     def __init__(
-        self, state: AircraftState, params: DaaParams, dt_s: float, player: TrackPlayer | None
+        self,
+        state: AircraftState,
+        params: DaaParams,
+        dt_s: float,
+        player: TrackPlayer | None,
+        compiled: bool = False,
     ) -> None:
         self.params, self.dt_s, self.player = params, dt_s, player
+        self.compiled = compiled  # the well-clear tests by numba (the same bits)
         real = state.active if player is None else state.active | player.tr.tracked
         # (tracks that start later are real aircraft too)
         own = real if params.ownships == "all" else real & (state.kind == UAS)
@@ -155,7 +165,8 @@ class DaaMonitor:
         w, i, j = self.w, self.i, self.j
         act = state.active[w, i] & state.active[w, j]
         s, v, v_own = self._relative(state)
-        intervals = level_intervals(s, v, p)  # once: the raw level and the table use them
+        # once: the raw level and the table use them
+        intervals = level_intervals(s, v, p, self.compiled)
         raw = np.where(act, raw_levels(intervals, p, self.last), 0)
         alert = np.where(act, self.hyst.update(raw, state.t), 0)
         if self.bands is not None:
@@ -164,7 +175,11 @@ class DaaMonitor:
         per_ac = np.where(self.own & state.active, 0, -1).astype(np.int64)
         np.maximum.at(per_ac, (w, i), np.where(act, alert, -1))
         dwc = p.alerter.levels[min(1, len(p.alerter.levels) - 1)].volume
-        lowc_pair = act & wcv(s, v, dwc)
+        if self.compiled:
+            (sc, vc), k = as_contiguous(np.float64, s, v), import_kernels(_WCV)
+            lowc_pair = act & k.wcv_now(sc, vc, np.array(volume_row(dwc)))
+        else:
+            lowc_pair = act & wcv(s, v, dwc)
         lowc = np.zeros(state.active.shape, bool)
         lowc[w[lowc_pair], i[lowc_pair]] = True
         if lowc_pair.any():

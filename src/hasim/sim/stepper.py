@@ -297,7 +297,9 @@ class Stepper:
         self._manned = state.kind == MANNED
         self._rec_every = max(1, round(recorder.every_s / params.dt_s)) if recorder else 0
         self.daa = (
-            None if params.daa is None else DaaMonitor(state, params.daa, params.dt_s, self._tracks)
+            None
+            if params.daa is None
+            else DaaMonitor(state, params.daa, params.dt_s, self._tracks, self._compiled)
         )
         if self.daa is not None:
             state = self.daa.update(state)
