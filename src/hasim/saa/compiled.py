@@ -49,7 +49,7 @@ from hasim.types import BoolArray, FloatArray, IntArray
 if TYPE_CHECKING:
     from hasim.saa.envelope import Envelope
 
-__all__ = ["clip_check", "pick_grid", "scan_conflicts"]
+__all__ = ["clip_check", "grid_candidates", "pick_grid", "scan_conflicts"]
 
 _KERNELS = "hasim.saa.scan_kernel"
 """The module of the kernels (imported by :func:`hasim.kernels.import_kernels`)."""
@@ -148,4 +148,26 @@ def clip_check(
         *_as(np.float64, v_ideal, bounds, r_s, v_int_s), float(z_scale), float(radius),
         float(lookahead_s),
     )  # fmt: skip
+    return out
+
+
+def grid_candidates(
+    v_clip: FloatArray,
+    env: Envelope,
+    sin_h: FloatArray,
+    cos_h: FloatArray,
+    n_speeds: int,
+    z_scale: float,
+) -> tuple[FloatArray, FloatArray]:
+    """The envelope grid's candidates (:func:`hasim.saa.envelope._grid`), compiled: (m, C,
+    3) in real space and in sphere space, for rows with clipped commands ``v_clip`` (m, 3)
+    and their envelope; ``sin_h``, ``cos_h`` the headings' sines and cosines.
+
+    Raises:
+        hasim.kernels.NumbaMissingError: numba is not installed.
+    """
+    bounds = np.stack([env.speed_min, env.speed_max, env.vz_min, env.vz_max]).astype(np.float64)
+    out: tuple[FloatArray, FloatArray] = import_kernels(_KERNELS).grid(
+        *_as(np.float64, v_clip, bounds, sin_h, cos_h), int(n_speeds), float(z_scale)
+    )
     return out

@@ -95,13 +95,19 @@ def _conflict(
     return conflict, d_min, t_out
 
 
+def _headings(step_rad: float) -> FloatArray:
+    """The grid's headings, rad: 0, step, ... below 2 pi."""
+    out: FloatArray = np.arange(0.0, 2.0 * np.pi - 1e-12, step_rad)
+    return out
+
+
 def _grid(env: Envelope, v_clip: FloatArray, heading_step_rad: float, n_speeds: int) -> FloatArray:
     """(M, C, 3) candidate commands over the envelope (real space, m/s).
 
     ``n_speeds`` = 3 (lowest, clipped, highest speed) or 1 (fixed-speed rows: the
     three coincide, so one is enough).
     """
-    heads = np.arange(0.0, 2.0 * np.pi - 1e-12, heading_step_rad)
+    heads = _headings(heading_step_rad)
     frac = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
     vz = env.vz_min[:, None] + (env.vz_max - env.vz_min)[:, None] * frac  # (M, 5)
     s_clip = np.linalg.norm(v_clip, axis=-1)
@@ -134,16 +140,17 @@ def _pick(
     compiled: bool = False,
 ) -> FloatArray:
     """The grid command chosen for ``rows`` (module docstring, steps 3-4)."""
-    cand = _grid(env.take(rows), v_clip[rows], heading_step_rad, n_speeds)  # (m, C, 3)
-    if compiled:  # the same choice, one compiled loop (hasim.saa.compiled.pick_grid)
-        from hasim.saa.compiled import pick_grid
+    if compiled:  # the same candidates and choice by two compiled loops
+        from hasim.saa.compiled import grid_candidates, pick_grid
 
-        k = pick_grid(
-            cand, to_sphere_space(cand, z_scale), v_ideal[rows], r_s[rows], v_int_s[rows],
-            radius, lookahead_s,
-        )  # fmt: skip
+        heads = _headings(heading_step_rad)
+        cand, cand_s = grid_candidates(
+            v_clip[rows], env.take(rows), np.sin(heads), np.cos(heads), n_speeds, z_scale
+        )
+        k = pick_grid(cand, cand_s, v_ideal[rows], r_s[rows], v_int_s[rows], radius, lookahead_s)
         chosen: FloatArray = cand[np.arange(rows.size), k]
         return chosen
+    cand = _grid(env.take(rows), v_clip[rows], heading_step_rad, n_speeds)  # (m, C, 3)
     conf, d_min, t_out = _conflict(
         r_s[rows, None, :],
         to_sphere_space(cand, z_scale),

@@ -14,7 +14,7 @@ from hasim.geometry.cpa import V_EPS
 from hasim.geometry.pruning_kernel import sweep_order
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["clip_check", "detect1", "dot3", "pick", "scan", "sphere1"]
+__all__ = ["clip_check", "detect1", "dot3", "grid", "pick", "scan", "sphere1"]
 
 _V_EPS2: float = V_EPS * V_EPS
 _REL_SLACK: float = 1e-6
@@ -264,3 +264,38 @@ def clip_check(
             v_int_s[p, 2] - vz * z_scale, radius, la,
         )  # fmt: skip
     return out, bad
+
+
+@numba.njit(cache=True, nogil=True)
+def grid(
+    v_clip: FloatArray,
+    env: FloatArray,
+    sin_h: FloatArray,
+    cos_h: FloatArray,
+    n_speeds: int,
+    z_scale: float,
+) -> tuple[FloatArray, FloatArray]:
+    """The envelope's candidate commands (:func:`hasim.saa.envelope._grid`) of each row,
+    real space and sphere space: (m, n_speeds * 5 * H, 3) ordered (speed, vertical rate,
+    heading); ``env`` (4, m) = (speed_min, speed_max, vz_min, vz_max); ``sin_h``,
+    ``cos_h`` the headings' sines and cosines (numpy's)."""
+    m, n_h = v_clip.shape[0], sin_h.size
+    frac = (0.0, 0.25, 0.5, 0.75, 1.0)
+    cand = np.empty((m, n_speeds * 5 * n_h, 3))
+    cand_s = np.empty((m, n_speeds * 5 * n_h, 3))
+    for a in range(m):
+        cx, cy, cz = v_clip[a, 0], v_clip[a, 1], v_clip[a, 2]
+        s_clip = np.sqrt((cx * cx + cy * cy) + cz * cz)  # linalg.norm order
+        c = 0
+        for q in range(n_speeds):
+            s = s_clip if n_speeds == 1 else (env[0, a], s_clip, env[1, a])[q]
+            for f in frac:
+                vz = env[2, a] + (env[3, a] - env[2, a]) * f
+                z = min(abs(vz), s) * np.sign(vz)
+                hor = np.sqrt(max(s * s - z * z, 0.0))
+                for h in range(n_h):
+                    cand[a, c, 0], cand[a, c, 1], cand[a, c, 2] = hor * sin_h[h], hor * cos_h[h], z
+                    cand_s[a, c, 0], cand_s[a, c, 1] = cand[a, c, 0], cand[a, c, 1]
+                    cand_s[a, c, 2] = z * z_scale
+                    c += 1
+    return cand, cand_s
