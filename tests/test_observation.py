@@ -442,3 +442,24 @@ def test_encoding_layout_and_continuous() -> None:
         encode(o, np.array([[5, 0]]))
     with pytest.raises(ValueError, match="mode"):
         encode(o, np.array([[0, 0]]), mode="bogus")  # type: ignore[arg-type]
+
+
+def test_compiled_cylinder_conflict_equals_conflict_within() -> None:
+    """The observation kernel's cylinder test against conflict_within on 20000 seeded
+    rows (still horizontally or vertically, inside now, touching the boundary)."""
+    pytest.importorskip("numba")
+    from hasim.pilots.observation_kernel import cylinder_conflict
+
+    rng = np.random.default_rng(9)
+    r = rng.normal(0, 12000.0, (20000, 3)) * np.array([1.0, 1.0, 0.05])
+    v = rng.normal(0, 250.0, (20000, 3)) * np.array([1.0, 1.0, 0.05])
+    v[:2000, :2] = 0.0
+    v[2000:4000, 2] = 0.0
+    r[4000:5000] *= 0.05
+    r[5000:5100, 2] = 304.8
+    for la in (0.0, 20.0, 120.0):
+        c, t_in, _ = conflict_within(r, v, 9260.0, 304.8, la)
+        got = [cylinder_conflict(*a, *b, 9260.0, 304.8, la) for a, b in zip(r, v, strict=True)]
+        assert np.array_equal(c, [g[0] for g in got])
+        assert t_in.tobytes() == np.array([g[1] for g in got]).tobytes()
+        assert c.sum() > 500

@@ -499,3 +499,27 @@ def test_mujumdar_kernel_equals_mujumdar_resolve(mode: str, z_scale: float) -> N
     assert ref.tobytes() == got.tobytes()
     changed = np.any(ref != v_own, axis=1)
     assert 1000 < changed.sum() < m - 500 and changed[:q].sum() > 300  # head-on resolved
+
+
+def test_kernel_ops_follow_numpys_maximum_minimum_and_clip() -> None:
+    """fmax, fmin, fclip give numpy's bits, the sign of equal zeros and NaN included
+    (numpy returns the second argument of an equal pair; Python's max the first)."""
+    from hasim.kernel_ops import fclip, fmax, fmin
+
+    vals = [-0.0, 0.0, -1.5, 2.0, np.inf, -np.inf, np.nan]
+
+    def same(got: float, ref: np.ndarray) -> bool:
+        return bool((ref == ref[0]).all() or np.isnan(ref).all()) and (
+            np.float64(got).tobytes() == ref[:1].tobytes()
+        )
+
+    for n in (1, 33):  # numpy's scalar loop and its SIMD loop
+        for a in vals:
+            x = np.full(n, a)
+            for b in vals:
+                assert same(fmax(a, b), np.maximum(x, b)), (a, b)
+                assert same(fmin(a, b), np.minimum(x, b)), (a, b)
+                for c in vals:
+                    if b <= c:  # np.clip with lo <= hi
+                        assert same(fclip(a, b, c), np.clip(x, b, c)), (a, b, c)
+    assert np.signbit(max(-0.0, 0.0)) and not np.signbit(fmax(-0.0, 0.0))  # why they exist

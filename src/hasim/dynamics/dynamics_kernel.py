@@ -15,6 +15,7 @@ import math
 import numba
 import numpy as np
 
+from hasim.kernel_ops import fclip, fmax
 from hasim.types import BoolArray, FloatArray, Int8Array
 
 __all__ = ["step", "uas_command"]
@@ -122,7 +123,7 @@ def step(
     if any_clip:  # the reference clips every altitude (all worlds) once any is clipped
         for w in range(n_w):
             for a in range(n):
-                pos_o[w, a, 2] = min(max(pos_o[w, a, 2], floor), ceiling)
+                pos_o[w, a, 2] = fclip(pos_o[w, a, 2], floor, ceiling)
                 if not clipped[w, a]:
                     continue
                 vel_o[w, a, 2] = 0.0
@@ -156,10 +157,10 @@ def uas_command(v_cmd: FloatArray, uas: BoolArray, held: FloatArray, lim: FloatA
                 )
                 continue
             vx, vy = v_cmd[w, a, 0], v_cmd[w, a, 1]
-            vz = min(max(v_cmd[w, a, 2], -lim[0]), lim[1])
+            vz = fclip(v_cmd[w, a, 2], -lim[0], lim[1])
             h = np.hypot(vx, vy)
-            s_t = min(max(np.hypot(h, vz), lim[2]), lim[3])
-            h_t = np.sqrt(max(s_t * s_t - vz * vz, 0.0))
+            s_t = fclip(np.hypot(h, vz), lim[2], lim[3])
+            h_t = np.sqrt(fmax(s_t * s_t - vz * vz, 0.0))
             scale = h_t / h if h > 1e-12 else 0.0
             out[w, a, 0] = vx * scale
             out[w, a, 1] = vy * scale if h > 1e-12 else h_t

@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 from hasim.geometry.pruning import _MAG_SLACK, _REL_SLACK
+from hasim.kernel_ops import fmax, fmin
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
@@ -74,8 +75,8 @@ def _boxes(
                 continue
             for q in range(3):
                 p1 = pos[w, a, q] + vel[w, a, q] * t
-                lo[w, a, q] = min(pos[w, a, q], p1)
-                hi[w, a, q] = max(pos[w, a, q], p1)
+                lo[w, a, q] = fmin(pos[w, a, q], p1)
+                hi[w, a, q] = fmax(pos[w, a, q], p1)
                 mag = max(mag, abs(lo[w, a, q]), abs(hi[w, a, q]))
     half = np.empty(3)
     for q in range(3):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from hasim.kernel_ops import fclip
 from hasim.types import BoolArray, FloatArray
 
 __all__ = ["track_parts"]
@@ -38,7 +39,7 @@ def track_parts(p: FloatArray, verts: FloatArray) -> tuple[FloatArray, BoolArray
             u = (apx * abx + apy * aby) / (len2 if len2 > 0 else 1.0)
             if not len2 > 0:
                 u = 0.0
-            u = min(max(u, 0.0), 1.0)
+            u = fclip(u, 0.0, 1.0)
             dx = px - (verts[q, s, 0] + abx * u)
             dy = py - (verts[q, s, 1] + aby * u)
             d = np.sqrt(dx * dx + dy * dy)

@@ -122,7 +122,8 @@ def wcv_horizontal(s_h: FloatArray, v_h: FloatArray, vol: WellClearVolume) -> Bo
 def wcv_vertical(s_z: FloatArray, v_z: FloatArray, vol: WellClearVolume) -> BoolArray:
     """Vertical well-clear violation now: within ZTHR, or co-altitude within TCOA."""
     toward = s_z * v_z < 0.0
-    tcoa = np.where(toward, -s_z / np.where(toward, v_z, 1.0), -1.0)
+    with np.errstate(over="ignore"):  # a closing rate of ~1e-300 m/s: t_coa is inf
+        tcoa = np.where(toward, -s_z / np.where(toward, v_z, 1.0), -1.0)
     out: BoolArray = (np.abs(s_z) <= vol.zthr_m) | ((tcoa >= 0.0) & (tcoa <= vol.tcoa_s))
     return out
 

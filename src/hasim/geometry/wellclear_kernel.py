@@ -13,6 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from hasim.kernel_ops import fmax, fmin
 from hasim.types import BoolArray, FloatArray
 
 __all__ = ["wcv_intervals", "wcv_now"]
@@ -34,16 +35,16 @@ def _interval(
     # horizontal_exit_time
     delta = dthr * dthr * vv - cross * cross
     if moving:
-        exit_t = (-sv + np.sqrt(max(delta, 0.0))) / vv if delta >= 0.0 else -np.inf
+        exit_t = (-sv + np.sqrt(fmax(delta, 0.0))) / vv if delta >= 0.0 else -np.inf
     else:
         exit_t = np.inf if ss <= dthr * dthr else -np.inf
     b = 2.0 * sv + tthr * vv
     c = ss + tthr * sv - d2
     disc = b * b - 4.0 * vv * c
     ok = sv < 0.0 and disc >= 0.0 and d2 * vv - cross * cross >= 0.0 and moving
-    root = (-b - np.sqrt(max(disc, 0.0))) / (2.0 * (vv if moving else 1.0))
+    root = (-b - np.sqrt(fmax(disc, 0.0))) / (2.0 * (vv if moving else 1.0))
     inside = ss <= d2
-    hi = 0.0 if inside else (max(root, 0.0) if ok else np.inf)
+    hi = 0.0 if inside else (fmax(root, 0.0) if ok else np.inf)
     ho = exit_t if (inside or ok) else -np.inf
     # _vertical_interval
     if abs(vz) <= _STILL:
@@ -52,9 +53,9 @@ def _interval(
     else:
         tca = -sz / vz
         half = zthr / abs(vz)
-        vi, vo = tca - max(half, tcoa), tca + half
-    t_in = max(max(hi, vi), 0.0)
-    t_out = min(min(ho, vo), la)
+        vi, vo = tca - fmax(half, tcoa), tca + half
+    t_in = fmax(fmax(hi, vi), 0.0)
+    t_out = fmin(fmin(ho, vo), la)
     if not t_in < t_out:
         return la, 0.0
     return t_in, t_out

@@ -56,6 +56,7 @@ all-pairs (dense) path and the pruned path therefore return identical arrays.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -64,11 +65,13 @@ import numpy as np
 from hasim.dynamics.state import AircraftState, FlightPlan
 from hasim.geometry.angles import wrap_pi
 from hasim.geometry.cylinder import T_BIG
-from hasim.geometry.pruning import AUTO_ALL_PAIRS_MAX_N, candidate_pairs
+from hasim.geometry.pruning import AUTO_ALL_PAIRS_MAX_N
 from hasim.geometry.track import track_offsets
 from hasim.kernels import as_contiguous, import_kernels
 from hasim.pilots.actions import STRAIGHT
 from hasim.pilots.observation_pairs import (
+    ReturnPaths,
+    Selection,
     dot,
     frames,
     heading_pitch,
@@ -167,15 +170,24 @@ OBSERVATION_FIELDS: tuple[str, ...] = tuple(
 """The per-pilot fields of an :class:`Observation` (all but ``observer``)."""
 
 
-def _compiled_pairs(
-    pos: FloatArray, vel: FloatArray, active: BoolArray, d: float, h: float, t: float
-) -> tuple[IntArray, IntArray, IntArray]:
-    """:func:`hasim.geometry.pruning_kernel.candidate_pairs` on contiguous arrays."""
-    kernel = import_kernels("hasim.geometry.pruning_kernel").candidate_pairs
-    pos, vel = as_contiguous(np.float64, pos, vel)
-    (active,) = as_contiguous(bool, active)
-    out: tuple[IntArray, IntArray, IntArray] = kernel(pos, vel, active, d, h, t)
-    return out
+def _select_compiled(
+    state: AircraftState, P: FloatArray, V: FloatArray, back: ReturnPaths, F: FloatArray,
+    p: ObservationParams,
+) -> Selection:  # fmt: skip
+    """:func:`select_pruned` by :func:`hasim.pilots.observation_kernel.select_pruned`."""
+    w_n, n = state.active.shape
+    pos, vel = as_contiguous(np.float64, state.pos, state.vel)
+    (active,) = as_contiguous(bool, state.active)
+    prm = np.array([
+        p.los_h_m, p.los_v_m, p.window_s, p.horizon_m, math.cos(p.half_angle_h_rad),
+        math.cos(p.half_angle_v_rad), p.return_margin, p.return_probe_s,
+    ])  # fmt: skip
+    paths = as_contiguous(np.float64, back.vp, back.rejoin, back.t1, back.u)
+    out = import_kernels("hasim.pilots.observation_kernel").select_pruned(
+        pos, vel, active, *as_contiguous(np.float64, P, V, F, back.foot), tuple(paths), prm
+    )
+    att, count, t_los, traffic, close = (x.reshape(w_n, n) for x in out)
+    return att, count, t_los, traffic, close
 
 
 def observe(
@@ -198,9 +210,9 @@ def observe(
             sweep-and-prune candidates that can meet the LoS cylinder within the
             window (:func:`hasim.geometry.pruning.candidate_pairs`, a proven superset
             of the detectable pairs), ``"auto"`` dense for N <= 64. Identical results.
-        kernels: the pruned path's candidate pairs and the offsets from the planned
-            track by numpy (the reference) or by numba
-            (:func:`hasim.geometry.pruning_kernel.candidate_pairs`,
+        kernels: the pruned path's pair terms and the offsets from the planned track
+            by numpy (the reference) or by numba
+            (:func:`hasim.pilots.observation_kernel.select_pruned`,
             :func:`hasim.geometry.track_kernel.track_parts`): the same bits.
 
     Returns:
@@ -223,8 +235,8 @@ def observe(
     if method == "dense":
         att, n_det, t_los, traffic, close = select_dense(P, V, back, F, act, p)
     elif method == "pruned":
-        pairs = candidate_pairs if kernels == "numpy" else _compiled_pairs
-        att, n_det, t_los, traffic, close = select_pruned(state, P, V, back, F, p, pairs)
+        select = select_pruned if kernels == "numpy" else _select_compiled
+        att, n_det, t_los, traffic, close = select(state, P, V, back, F, p)
     else:
         raise ValueError(f"unknown method {method!r}")
 

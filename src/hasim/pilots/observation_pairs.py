@@ -11,7 +11,6 @@ Arrays are component-first ``(3, M)`` over the flattened (world, aircraft) index
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -26,7 +25,6 @@ from hasim.pilots.observation_params import ObservationParams
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
-    "CandidatePairs",
     "ReturnPaths",
     "Selection",
     "aos",
@@ -247,13 +245,6 @@ def select_dense(
     return np.where(has, att, -1), det.sum(axis=2), t_att, traffic, close
 
 
-CandidatePairs = Callable[
-    [FloatArray, FloatArray, BoolArray, float, float, float], tuple[IntArray, IntArray, IntArray]
-]
-"""(pos, vel, active, D, H, look-ahead) -> (w, i, j): :func:`hasim.geometry.pruning.candidate_pairs`
-or its compiled twin, which returns the same arrays."""
-
-
 def select_pruned(
     state: AircraftState,
     P: FloatArray,
@@ -261,11 +252,13 @@ def select_pruned(
     back: ReturnPaths,
     F: FloatArray,
     p: ObservationParams,
-    pairs: CandidatePairs = candidate_pairs,
 ) -> Selection:
-    """Sweep-and-prune candidates (LoS cylinder over the window), lexsort, scatter."""
+    """Sweep-and-prune candidates (LoS cylinder over the window), lexsort, scatter
+    (compiled: :func:`hasim.pilots.observation_kernel.select_pruned`, the same arrays)."""
     w_n, n = state.active.shape
-    w0, i0, j0 = pairs(state.pos, state.vel, state.active, p.los_h_m, p.los_v_m, p.window_s)
+    w0, i0, j0 = candidate_pairs(
+        state.pos, state.vel, state.active, p.los_h_m, p.los_v_m, p.window_s
+    )
     a, b = w0 * n + i0, w0 * n + j0
     d_ab, d_ba, tk, rng2, _ = _pair_terms(P, V, F, a, b, p)
     own = np.concatenate([a[d_ab], b[d_ba]])
@@ -283,7 +276,7 @@ def select_pruned(
     count = np.bincount(own, minlength=w_n * n).astype(np.int64)
     # Traffic: the pairs now within the horizon (or the LoS cylinder) of each other.
     reach_h, reach_v = max(p.horizon_m, p.los_h_m), max(p.horizon_m, p.los_v_m)
-    w1, i1, j1 = pairs(state.pos, state.vel, state.active, reach_h, reach_v, 0.0)
+    w1, i1, j1 = candidate_pairs(state.pos, state.vel, state.active, reach_h, reach_v, 0.0)
     a1, b1 = w1 * n + i1, w1 * n + j1
     near = _traffic_terms(P[:, b1] - P[:, a1], p)
     ret_ab, ret_ba = _return_terms(P, V, back, a1, b1, near, p)

@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from hasim.geometry.cpa import V_EPS
+from hasim.kernel_ops import fmax
 from hasim.saa.base import PAR_EPS, R_EPS
 from hasim.saa.mvp_kernel import right_unit
 from hasim.saa.scan_kernel import dot3
@@ -75,7 +76,7 @@ def fasano_post(
             wx, wy, wz = (vx - along * hx) / pn, (vy - along * hy) / pn, (vz - along * hz) / pn
         c = dot3(wx, wy, wz, hx, hy, hz)
         wx, wy, wz = wx - c * hx, wy - c * hy, wz - c * hz
-        nw = max(np.sqrt(dot3(wx, wy, wz, wx, wy, wz)), 1e-300)
+        nw = fmax(np.sqrt(dot3(wx, wy, wz, wx, wy, wz)), 1e-300)
         wx, wy, wz = wx / nw, wy / nw, wz / nw
         ce, se = np.cos(eta[p]), np.sin(eta[p])
         ux, uy, uz = ce * hx + se * wx, ce * hy + se * wy, ce * hz + se * wz

@@ -5,10 +5,11 @@ Imported only through :func:`hasim.kernels.import_kernels`. The reference path i
 :func:`hasim.dynamics.state.heading_pitch_to_velocity` (manned) as combined by the
 stepper's ``_plan_velocity``, and :func:`hasim.saa.guidance.advance_waypoints`. The
 kernels repeat their arithmetic in its order (the 3-term dot products in numpy's
-einsum order, :func:`hasim.saa.scan_kernel.dot3`; ``np.clip`` as ``min(max(x, lo),
-hi)``; sine, cosine, square root and ``hypot``, whose numba versions agree with
-numpy's on every argument measured, docs/benchmarks.md "Kernels"), one loop over the
-aircraft instead of about thirty numpy passes; ``tests/test_dynamics_compiled.py``
+einsum order, :func:`hasim.saa.scan_kernel.dot3`; ``np.clip`` and ``np.maximum`` by
+:mod:`hasim.kernel_ops`, signed zeros included; sine, cosine, square root and
+``hypot``, whose numba versions agree with numpy's on every argument measured,
+docs/benchmarks.md "Kernels"), one loop over the aircraft instead of about thirty
+numpy passes; ``tests/test_dynamics_compiled.py``
 checks the same bits.
 """
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from hasim.kernel_ops import fclip, fmax
 from hasim.saa.scan_kernel import dot3
 from hasim.types import BoolArray, FloatArray, IntArray
 
@@ -54,8 +56,8 @@ def plan_velocity(
                 dn = np.sqrt(dot3(dx, dy, dz, dx, dy, dz))
                 dh = np.hypot(dx, dy)
                 vz = spd * dz / (dn if dn > 0.0 else 1.0)
-                vz = min(max(vz, -max_descent), max_climb)
-                vh = np.sqrt(max(spd * spd - vz * vz, 0.0))
+                vz = fclip(vz, -max_descent, max_climb)
+                vh = np.sqrt(fmax(spd * spd - vz * vz, 0.0))
                 ex = dx / dh if dh > 0.0 else 0.0
                 ey = dy / dh if dh > 0.0 else 1.0
                 out[w, a, 0], out[w, a, 1], out[w, a, 2] = vh * ex, vh * ey, vz

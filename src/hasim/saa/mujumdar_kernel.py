@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 from hasim.geometry.cpa import V_EPS
+from hasim.kernel_ops import fmax
 from hasim.saa.base import PAR_EPS
 from hasim.saa.mvp_kernel import right_unit
 from hasim.saa.scan_kernel import dot3
@@ -79,8 +80,8 @@ def mujumdar(
         b = dot3(mwx, mwy, mwz, mgx, mgy, mgz)
         c = dot3(mwx, mwy, mwz, mwx, mwy, mwz) - sp * sp
         disc = b * b - a * c
-        sq = np.sqrt(max(disc, 0.0))
+        sq = np.sqrt(fmax(disc, 0.0))
         big = -c / (b + sq) if (b > 0.0 and disc >= 0.0) else (sq - b) / a
-        lam = big if (disc >= 0.0 and big >= 0.0) else max(0.0, -b / a)
+        lam = big if (disc >= 0.0 and big >= 0.0) else fmax(0.0, -b / a)
         out[p, 0], out[p, 1], out[p, 2] = wx + lam * gx, wy + lam * gy, wz + lam * gz
     return out

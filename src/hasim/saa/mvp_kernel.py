@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 from hasim.geometry.cpa import V_EPS
+from hasim.kernel_ops import fmax
 from hasim.saa.base import PAR_EPS
 from hasim.saa.scan_kernel import dot3, sphere1
 from hasim.types import FloatArray
@@ -103,19 +104,19 @@ def mvp_post(
         i_h = radius - np.hypot(pre[p, 4], pre[p, 5])  # the uncorrected |d_h|
         erratum = np.cos(graze_ang[p])
         mag_h = radius / (erratum if graze else 1.0) - dh if graze else i_h
-        tt = max(abs(t_h), t_min_s)
+        tt = fmax(abs(t_h), t_min_s)
         q = -(mag_h / (tt * dh))
         dvx, dvy = q * dhx, q * dhy
         dvz = 0.0
         if vertical:
             dz = r[p, 2]
             vz = v_int[p, 2] - v_own[p, 2]
-            t_los = max(t_in, 0.0)
+            t_los = fmax(t_in, 0.0)
             movz = abs(vz) > V_EPS
             i_v = radius if movz else radius - abs(dz)
             t_sol = abs(dz) / abs(vz) if movz else t_los
             late = t_sol > lookahead_s
-            t_sol = max(t_los if late else t_sol, t_min_s)
+            t_sol = fmax(t_los if late else t_sol, t_min_s)
             if late:
                 i_v = radius
             size = i_v / t_sol

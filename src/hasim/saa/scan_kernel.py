@@ -12,6 +12,7 @@ import numpy as np
 
 from hasim.geometry.cpa import V_EPS
 from hasim.geometry.pruning_kernel import sweep_order
+from hasim.kernel_ops import fclip, fmax, fmin
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["clip_check", "detect1", "dot3", "grid", "pick", "scan", "sphere1"]
@@ -47,7 +48,7 @@ def sphere1(
     mx, my, mz = rx + vx * t, ry + vy * t, rz + vz * t
     d = np.sqrt(dot3(mx, my, mz, mx, my, mz))
     hit = d < radius
-    half = np.sqrt(max(radius * radius - d * d, 0.0) / (vv if moving else 1.0))
+    half = np.sqrt(fmax(radius * radius - d * d, 0.0) / (vv if moving else 1.0))
     if not moving:
         half = 1e12
     if not hit:
@@ -223,7 +224,7 @@ def pick(
             if row_inside:
                 score = -t_out
             else:
-                ts = min(max(t, 0.0), la)
+                ts = fclip(t, 0.0, la)
                 qx, qy, qz = rx + vx * ts, ry + vy * ts, rz + vz * ts
                 score = np.sqrt(dot3(qx, qy, qz, qx, qy, qz))  # einsum
             if score > best_score:
@@ -251,11 +252,11 @@ def clip_check(
     bad = np.empty(m, np.bool_)
     for p in range(m):
         vx, vy = v[p, 0], v[p, 1]
-        vz = min(max(v[p, 2], env[2, p]), env[3, p])
+        vz = fclip(v[p, 2], env[2, p], env[3, p])
         h = np.hypot(vx, vy)
-        s = min(max(np.hypot(h, vz), env[0, p]), env[1, p])
-        vz = min(max(vz, -s), s)
-        h_new = np.sqrt(max(s * s - vz * vz, 0.0))
+        s = fclip(np.hypot(h, vz), env[0, p], env[1, p])
+        vz = fclip(vz, -s, s)
+        h_new = np.sqrt(fmax(s * s - vz * vz, 0.0))
         scale = h_new / h if h > 1e-9 else 0.0
         ox, oy = vx * scale, (vy * scale if h > 1e-9 else h_new)
         out[p, 0], out[p, 1], out[p, 2] = ox, oy, vz
@@ -291,8 +292,8 @@ def grid(
             s = s_clip if n_speeds == 1 else (env[0, a], s_clip, env[1, a])[q]
             for f in frac:
                 vz = env[2, a] + (env[3, a] - env[2, a]) * f
-                z = min(abs(vz), s) * np.sign(vz)
-                hor = np.sqrt(max(s * s - z * z, 0.0))
+                z = fmin(abs(vz), s) * np.sign(vz)
+                hor = np.sqrt(fmax(s * s - z * z, 0.0))
                 for h in range(n_h):
                     cand[a, c, 0], cand[a, c, 1], cand[a, c, 2] = hor * sin_h[h], hor * cos_h[h], z
                     cand_s[a, c, 0], cand_s[a, c, 1] = cand[a, c, 0], cand[a, c, 1]

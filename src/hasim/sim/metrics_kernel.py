@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 from hasim.geometry.pruning_kernel import emit, pair_buffer, sorted_pairs
+from hasim.kernel_ops import fclip, fmin
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
@@ -102,7 +103,7 @@ def foot_distance_height(px: float, py: float, verts: FloatArray) -> tuple[float
         u = (apx * abx + apy * aby) / (len2 if len2 > 0 else 1.0)
         if not len2 > 0:
             u = 0.0
-        u = min(max(u, 0.0), 1.0)
+        u = fclip(u, 0.0, 1.0)
         fx, fy = ax + abx * u, ay + aby * u
         dx, dy = px - fx, py - fy
         dseg = np.sqrt(dx * dx + dy * dy)
@@ -243,8 +244,8 @@ def fold_pairs(
     table, slot = _merge_table(keys, table)
     t_h, t_v, t_los, t_nmac = table[1], table[2], table[3], table[4]
     for p in range(m):
-        t_h[slot[p]] = min(t_h[slot[p]], hh[p])
-        t_v[slot[p]] = min(t_v[slot[p]], vv[p])
+        t_h[slot[p]] = fmin(t_h[slot[p]], hh[p])
+        t_v[slot[p]] = fmin(t_v[slot[p]], vv[p])
     los_keys, nmac_keys = np.empty(m, np.int64), np.empty(m, np.int64)
     n_los, n_nmac, ql, qn = 0, 0, 0, 0
     in_los = np.zeros((n_w, n), np.bool_)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from hasim.kernel_ops import fmax, fmin
 from hasim.sim.metrics_kernel import foot_distance_height
 from hasim.types import BoolArray, FloatArray, IntArray
 
@@ -57,7 +58,7 @@ def scan_reference(
                     if np.isnan(t_in[w, a, c]):
                         t_in[w, a, c] = t
                     t_out[w, a, c] = t
-                sep = max(h / los_h, v / los_v)
+                sep = fmax(h / los_h, v / los_v)
                 if sep < min_sep[w, a, c]:
                     min_sep[w, a, c] = sep
 
@@ -95,9 +96,9 @@ def track_encounters(
         if active[w, m] and active[w, u]:
             h = np.hypot(pos[w, u, 0] - pos[w, m, 0], pos[w, u, 1] - pos[w, m, 1])
             v = abs(pos[w, u, 2] - pos[w, m, 2])
-            mins[0, e] = min(mins[0, e], h)
-            mins[1, e] = min(mins[1, e], v)
-            mins[2, e] = min(mins[2, e], max(h / los_h, v / los_v))
+            mins[0, e] = fmin(mins[0, e], h)
+            mins[1, e] = fmin(mins[1, e], v)
+            mins[2, e] = fmin(mins[2, e], fmax(h / los_h, v / los_v))
             if h < los_h and v < los_v:
                 flags[0, e] = True
                 times[0, e] += dt
@@ -116,7 +117,7 @@ def track_encounters(
             dist, z_foot = foot_distance_height(pos[w, a, 0], pos[w, a, 1], tracks[e])
             dz = abs(pos[w, a, 2] - z_foot)
             at = e + g * n_e
-            dev[0, at] = max(dev[0, at], dist)
-            dev[1, at] = max(dev[1, at], dz)
+            dev[0, at] = fmax(dev[0, at], dist)
+            dev[1, at] = fmax(dev[1, at], dz)
             if dist > off_h or dz > off_v:
                 dev[2, at] += dt
