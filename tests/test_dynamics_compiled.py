@@ -147,3 +147,16 @@ def test_uas_command_clip_equals_the_reference() -> None:
                     dyn.uas_max_speed_mps])  # fmt: skip
     ref = np.where(uas[..., None], clip_uas_command(v, dyn), held)
     assert uas_command(v, uas, held, lim).tobytes() == ref.tobytes()
+
+
+def test_state_replace_is_dataclasses_replace() -> None:
+    """AircraftState.replace (the step loop's fast copy) equals dataclasses.replace, and
+    an unknown field is a TypeError as there."""
+    st_ = _state(np.random.default_rng(1), 2, 5, near_box=False)
+    a = st_.replace(t=4.0, pos=st_.pos * 2.0)
+    b = dataclasses.replace(st_, t=4.0, pos=st_.pos * 2.0)
+    for f in dataclasses.fields(a):
+        assert np.array_equal(np.asarray(getattr(a, f.name)), np.asarray(getattr(b, f.name)))
+    assert a.vel is st_.vel and st_.t == 12.0  # shares the untouched arrays; no mutation
+    with pytest.raises(TypeError, match="no field"):
+        st_.replace(bogus=1.0)

@@ -15,6 +15,7 @@ line, exit 2.
 from __future__ import annotations
 
 import importlib
+import sys
 from typing import Any, Literal
 
 import numpy as np
@@ -67,6 +68,9 @@ def import_kernels(module: str) -> Any:
     Raises:
         NumbaMissingError: numba is not installed.
     """
+    loaded = sys.modules.get(module)  # the per-step path: a dict lookup
+    if loaded is not None:
+        return loaded
     try:
         return importlib.import_module(module)
     except ImportError as exc:

@@ -18,6 +18,8 @@ vertical components of velocity and command 0). Each such step counts as a clip.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from hasim.dynamics.params import DynamicsParams
@@ -171,6 +173,17 @@ def step_dynamics(
     return new, clipped
 
 
+@functools.lru_cache(maxsize=64)
+def _lag_factors(dt: float, tau: float, tau_u: float) -> tuple[float, float, float]:
+    """The lags' factors over half a step and a step, numpy's exp (numba's rounds
+    differently): ``exp(-(dt / 2) / tau)``, ``exp(-dt / tau)``, ``exp(-dt / tau_u)``."""
+    return (
+        float(np.exp(-(0.5 * dt) / tau)),
+        float(np.exp(-dt / tau)),
+        float(np.exp(-dt / tau_u)),
+    )
+
+
 def _step_compiled(
     state: AircraftState,
     dt: float,
@@ -183,10 +196,8 @@ def _step_compiled(
     from hasim.kernels import as_contiguous, import_kernels
 
     kern = import_kernels("hasim.dynamics.dynamics_kernel")
-    tau, tau_u = params.manned_tau_s, params.uas_tau_s
-    k_half = float(np.exp(-(0.5 * dt) / tau))  # numpy's exp, not numba's (another rounding)
-    k_full = float(np.exp(-dt / tau))
-    k_u = float(np.exp(-dt / tau_u))
+    tau_u = params.uas_tau_s
+    k_half, k_full, k_u = _lag_factors(float(dt), params.manned_tau_s, tau_u)
     s = state
     pos, vel, psi, theta, theta_cmd, vel_cmd, v_u, clipped = kern.step(
         *as_contiguous(np.float64, s.pos, s.vel, s.speed, s.psi, s.theta),

@@ -117,8 +117,18 @@ class AircraftState:
         return int(self.pos.shape[1])
 
     def replace(self, **changes: Any) -> AircraftState:
-        """A copy with some fields replaced (the state itself is never mutated)."""
-        return dataclasses.replace(self, **changes)
+        """A copy with some fields replaced (the state itself is never mutated).
+
+        ``dataclasses.replace`` without its per-call field introspection (the step
+        loop replaces the state a few times per step).
+        """
+        unknown = changes.keys() - _STATE_FIELDS
+        if unknown:
+            raise TypeError(f"AircraftState has no field(s) {sorted(unknown)}")
+        new = object.__new__(type(self))
+        for name in _STATE_FIELDS:
+            object.__setattr__(new, name, changes[name] if name in changes else getattr(self, name))
+        return new
 
     def take_worlds(self, worlds: Sequence[int]) -> AircraftState:
         """The worlds ``worlds``, in that order (copies)."""
@@ -168,6 +178,10 @@ class AircraftState:
                 raise ValueError(f"state.{name}: shape {arr.shape}, expected {shape}")
             if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
                 raise ValueError(f"state.{name}: not finite")
+
+
+_STATE_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(AircraftState))
+"""The fields of :class:`AircraftState`, in order."""
 
 
 @dataclass(frozen=True, slots=True)
