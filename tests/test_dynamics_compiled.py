@@ -97,8 +97,8 @@ def test_plan_velocity_and_waypoint_sequencing_equal_the_reference() -> None:
     from hasim.dynamics.state import FlightPlan
     from hasim.saa import guidance_kernel as gk
     from hasim.saa.guidance import advance_waypoints
+    from hasim.sim.motion import plan_velocity as _plan_velocity
     from hasim.sim.params import SimParams
-    from hasim.sim.stepper import _plan_velocity
 
     rng = np.random.default_rng(3)
     w, n, k = 4, 300, 3

@@ -523,3 +523,27 @@ def test_kernel_ops_follow_numpys_maximum_minimum_and_clip() -> None:
                     if b <= c:  # np.clip with lo <= hi
                         assert same(fclip(a, b, c), np.clip(x, b, c)), (a, b, c)
     assert np.signbit(max(-0.0, 0.0)) and not np.signbit(fmax(-0.0, 0.0))  # why they exist
+
+
+def test_a_subclass_overriding_resolve_is_not_bypassed_by_the_kernels() -> None:
+    """resolve_chosen uses a resolver's resolve_compiled only when its resolve is the
+    one those kernels repeat: a subclass that overrides resolve keeps its own."""
+    from hasim.saa.detection import _compiled_resolve
+    from hasim.saa.fasano import Fasano
+    from hasim.saa.mujumdar import Mujumdar
+    from hasim.saa.mvp import MVP
+
+    class Slower(Fasano):
+        def resolve(self, r, v_own, v_int, radius, speed):  # type: ignore[no-untyped-def]
+            return super().resolve(r, v_own, v_int, radius, speed) * 0.5
+
+    class Renamed(MVP):
+        name = "mvp2"  # resolve untouched: the kernels still apply
+
+    assert _compiled_resolve(Slower()) is None
+    assert _compiled_resolve(Renamed()) is not None
+    for r in (Fasano(), MVP(), Mujumdar()):
+        assert _compiled_resolve(r) is not None
+    from hasim.saa.daa_resolver import DaaBands
+
+    assert _compiled_resolve(DaaBands()) is None  # no kernels of its own

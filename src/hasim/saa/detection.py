@@ -38,6 +38,8 @@ may conflict with another one, which is then seen at the next step.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from hasim.geometry.cpa import sphere_entry_exit
@@ -266,6 +268,20 @@ def _z_scaled(resolver: Resolver, z_scale: float) -> Resolver:
     return resolver
 
 
+def _compiled_resolve(resolver: Resolver) -> Any:
+    """The resolver's ``resolve_compiled`` (its kernels), or None: also None for a
+    subclass that overrides ``resolve`` below the class defining ``resolve_compiled``
+    (its own ``resolve`` is then the one that must run)."""
+    fast = getattr(resolver, "resolve_compiled", None)
+    if fast is None:
+        return None
+    cls = type(resolver)
+    owner = next(c for c in cls.__mro__ if "resolve_compiled" in c.__dict__)
+    if getattr(cls, "resolve", None) is not owner.__dict__.get("resolve"):
+        return None
+    return fast
+
+
 def resolve_chosen(
     v_plan: FloatArray,
     pos_s: FloatArray,
@@ -313,7 +329,7 @@ def resolve_chosen(
     r = pos_s[cw, cj] - pos_s[cw, ci]
     v_int = vel_s[cw, cj]
     base = np.where(use_plan[:, None], plan_s[cw, ci], vel_s[cw, ci])
-    fast = getattr(resolver, "resolve_compiled", None) if compiled else None
+    fast = _compiled_resolve(resolver) if compiled else None
     spd = np.asarray(speed)[cw, ci]
     if fast is not None:  # a resolver with kernels of its own (SAA1, SAA2, MVP): same bits
         v_res = fast(r, base, v_int, params.hold_radius_m, spd)

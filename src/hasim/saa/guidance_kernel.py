@@ -3,7 +3,8 @@
 Imported only through :func:`hasim.kernels.import_kernels`. The reference path is
 :func:`hasim.saa.guidance.waypoint_velocity` (UAS),
 :func:`hasim.dynamics.state.heading_pitch_to_velocity` (manned) as combined by the
-stepper's ``_plan_velocity``, and :func:`hasim.saa.guidance.advance_waypoints`. The
+stepper's plan velocity (:func:`hasim.sim.motion.plan_velocity`), and
+:func:`hasim.saa.guidance.advance_waypoints`. The
 kernels repeat their arithmetic in its order (the 3-term dot products in numpy's
 einsum order, :func:`hasim.saa.scan_kernel.dot3`; ``np.clip`` and ``np.maximum`` by
 :mod:`hasim.kernel_ops`, signed zeros included; sine, cosine, square root and

@@ -22,23 +22,21 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 
-from hasim.dynamics.integrate import clip_uas_command, step_dynamics
+from hasim.dynamics.integrate import step_dynamics
 from hasim.dynamics.state import (
     MANNED,
     UAS,
     AircraftState,
     FlightPlan,
-    heading_pitch_to_velocity,
     velocity_to_heading_pitch,
 )
 from hasim.dynamics.tracks import TrackPlayer
 from hasim.geometry.pruning import candidate_pairs
-from hasim.kernels import as_contiguous, import_kernels
+from hasim.kernels import import_kernels
 from hasim.pilots.actions import STRAIGHT, apply_actions
 from hasim.pilots.base import DecisionContext, PilotSet
 from hasim.pilots.dynamic import with_current_levels
@@ -46,10 +44,17 @@ from hasim.saa.base import Resolver
 from hasim.saa.daa import DaaMonitor
 from hasim.saa.detection import sense_and_avoid, sense_and_avoid_compiled
 from hasim.saa.envelope import Envelope
-from hasim.saa.guidance import advance_waypoints, waypoint_velocity
 from hasim.saa.registry import resolver_from_params
 from hasim.sim.level_off import LevelOff
 from hasim.sim.metrics import MetricsAccumulator
+from hasim.sim.motion import (
+    Finish,
+    finished_manned,
+    outside_box,
+    plan_velocity,
+    sequence_waypoints,
+    uas_command,
+)
 from hasim.sim.params import SimParams
 from hasim.sim.recorder import Recorder
 from hasim.sim.result import SimResult
@@ -165,36 +170,6 @@ def _envelope(state: AircraftState, params: SimParams) -> Envelope:
     )
 
 
-@dataclass(frozen=True)
-class _Finish:
-    """What :func:`_finished_manned` needs of the (fixed) plan, computed once per run."""
-
-    start: FloatArray
-    leg: FloatArray
-    length2: FloatArray
-
-    @classmethod
-    def of(cls, plan: FlightPlan) -> _Finish:
-        dest = plan.final_target()[..., :2]
-        start = plan.start[..., :2]
-        leg = dest - start
-        return cls(start, leg, np.einsum("...k,...k->...", leg, leg))
-
-
-def _finished_manned(state: AircraftState, fin: _Finish) -> BoolArray:
-    """Manned aircraft whose horizontal progress passed the destination's plane."""
-    along = np.einsum("...k,...k->...", state.pos[..., :2] - fin.start, fin.leg)
-    done: BoolArray = (state.kind == MANNED) & (fin.length2 > 0) & (along >= fin.length2)
-    return done
-
-
-def _outside_box(state: AircraftState, params: SimParams) -> BoolArray:
-    b = params.box
-    x, y = state.pos[..., 0], state.pos[..., 1]
-    out: BoolArray = (x < b.x_min_m) | (x > b.x_max_m) | (y < b.y_min_m) | (y > b.y_max_m)
-    return out
-
-
 def _decide(
     state: AircraftState,
     plan: FlightPlan,
@@ -284,15 +259,12 @@ class Stepper:
         if self._compiled:
             self._guidance = import_kernels("hasim.saa.guidance_kernel")
             self._dynamics = import_kernels("hasim.dynamics.dynamics_kernel")
-        dyn = params.dynamics
-        self._uas_limits = np.array([dyn.uas_max_descent_mps, dyn.uas_max_climb_mps,
-                                     dyn.uas_min_speed_mps, dyn.uas_max_speed_mps])  # fmt: skip
         # the compiled scan finds its own pairs
         self._saa_pairs = (
             None if self._compiled else _SaaPairs(state, _equipped(state, params), params)
         )
         self._envelope = _envelope(state, params)
-        self._finish = _Finish.of(plan)
+        self._finish = Finish.of(plan)
         self._uas = state.kind == UAS
         self._manned = state.kind == MANNED
         self._rec_every = max(1, round(recorder.every_s / params.dt_s)) if recorder else 0
@@ -330,7 +302,7 @@ class Stepper:
         if self._level_off is not None:
             state = self._level_off.capture(state)
         c1 = time.perf_counter()
-        v_plan = _plan_velocity(state, self.plan, params, self._guidance)
+        v_plan = plan_velocity(state, self.plan, params, self._guidance)
         equipped = _equipped(state, params)
         psi_eff, theta_eff = state.psi_cmd, state.theta_cmd
         if np.any(equipped):
@@ -346,13 +318,7 @@ class Stepper:
                 theta_eff = np.where(resolving, th_r, theta_eff)
         else:
             v_cmd = v_plan
-        if self._dynamics is None:
-            vel_cmd = np.where(self._uas[..., None], clip_uas_command(v_cmd, dyn), state.vel_cmd)
-        else:  # the same bits in one loop
-            vel_cmd = self._dynamics.uas_command(
-                *as_contiguous(np.float64, v_cmd), *as_contiguous(bool, self._uas),
-                *as_contiguous(np.float64, state.vel_cmd), self._uas_limits,
-            )  # fmt: skip
+        vel_cmd = uas_command(v_cmd, state, self._uas, dyn, self._dynamics)
         c2 = time.perf_counter()
         prev = state
         state, clipped = step_dynamics(
@@ -361,20 +327,11 @@ class Stepper:
         if self._tracks is not None:  # recorded tracks are flown open loop
             state = self._tracks.apply(state)
         uas = self._uas
-        advance: Any = advance_waypoints
-        if self._guidance is not None:
-            advance = self._guidance.advance_waypoints
-        wp_index, reached = advance(
-            *as_contiguous(np.float64, state.pos, prev.pos),
-            *as_contiguous(np.int64, state.wp_index),
-            *as_contiguous(np.float64, self.plan.waypoints),
-            *as_contiguous(np.int64, self.plan.n_waypoints),
-            float(params.uas_capture_radius_m),
-        )
+        wp_index, reached = sequence_waypoints(state, prev, self.plan, params, self._guidance)
         uas_done = reached & uas & prev.active & ~self._tracked
         wp_index = np.where(uas & prev.active, wp_index, state.wp_index)
-        finished = _finished_manned(state, self._finish) & ~self._tracked
-        gone = _outside_box(state, params) | uas_done | finished
+        finished = finished_manned(state, self._finish) & ~self._tracked
+        gone = outside_box(state, params) | uas_done | finished
         state = state.replace(wp_index=wp_index, active=state.active & ~gone)
         self._latched = np.where(state.active, self._latched, -1)
         if self.daa is not None:
@@ -412,31 +369,3 @@ class Stepper:
             self.state, self.metrics.summary(self.state, self._t0), self.k, self.timings_s,
             self.daa,
         )  # fmt: skip
-
-
-def _plan_velocity(
-    state: AircraftState, plan: FlightPlan, params: SimParams, kernels: Any = None
-) -> FloatArray:
-    """What each aircraft would fly without a conflict (m/s).
-
-    UAS: waypoint guidance at cruise speed. Manned: the velocity of the pilot's
-    commanded heading and pitch at its constant speed. ``kernels``:
-    :mod:`hasim.saa.guidance_kernel` (the same bits in one loop), or None.
-    """
-    dyn = params.dynamics
-    if kernels is not None:
-        out_k: FloatArray = kernels.plan_velocity(
-            *as_contiguous(np.float64, state.pos, plan.waypoints),
-            *as_contiguous(np.int64, state.wp_index, plan.n_waypoints),
-            *as_contiguous(np.float64, state.speed, state.psi_cmd, state.theta_cmd),
-            *as_contiguous(np.int64, state.kind),
-            float(dyn.uas_max_climb_mps), float(dyn.uas_max_descent_mps),
-        )  # fmt: skip
-        return out_k
-    target = plan.current_target(state.wp_index)
-    v_uas = waypoint_velocity(
-        state.pos, target, state.speed, dyn.uas_max_climb_mps, dyn.uas_max_descent_mps
-    )
-    v_man = heading_pitch_to_velocity(state.speed, state.psi_cmd, state.theta_cmd)
-    out: FloatArray = np.where((state.kind == UAS)[..., None], v_uas, v_man)
-    return out

@@ -1,0 +1,134 @@
+"""What each aircraft flies without a conflict, and when it is done (the step loop's
+motion helpers; :mod:`hasim.sim.stepper`).
+
+:func:`plan_velocity` (UAS waypoint guidance, manned commanded heading and pitch),
+:func:`uas_command` (the UAS command clipped to its envelope), :func:`sequence_waypoints`,
+and the retirement tests :func:`finished_manned` and :func:`outside_box`. With
+``kernels`` (the compiled path) the first three run as numba kernels of
+:mod:`hasim.saa.guidance_kernel` and :mod:`hasim.dynamics.dynamics_kernel`, with the
+same bits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hasim.dynamics.integrate import clip_uas_command
+from hasim.dynamics.params import DynamicsParams
+from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan, heading_pitch_to_velocity
+from hasim.kernels import as_contiguous
+from hasim.saa.guidance import advance_waypoints, waypoint_velocity
+from hasim.sim.params import SimParams
+from hasim.types import BoolArray, FloatArray, IntArray
+
+__all__ = [
+    "Finish",
+    "finished_manned",
+    "outside_box",
+    "plan_velocity",
+    "sequence_waypoints",
+    "uas_command",
+]
+
+
+@dataclass(frozen=True)
+class Finish:
+    """What :func:`finished_manned` needs of the (fixed) plan, computed once per run."""
+
+    start: FloatArray
+    leg: FloatArray
+    length2: FloatArray
+
+    @classmethod
+    def of(cls, plan: FlightPlan) -> Finish:
+        """From the run's plans."""
+        dest = plan.final_target()[..., :2]
+        start = plan.start[..., :2]
+        leg = dest - start
+        return cls(start, leg, np.einsum("...k,...k->...", leg, leg))
+
+
+def finished_manned(state: AircraftState, fin: Finish) -> BoolArray:
+    """Manned aircraft whose horizontal progress passed the destination's plane."""
+    along = np.einsum("...k,...k->...", state.pos[..., :2] - fin.start, fin.leg)
+    done: BoolArray = (state.kind == MANNED) & (fin.length2 > 0) & (along >= fin.length2)
+    return done
+
+
+def outside_box(state: AircraftState, params: SimParams) -> BoolArray:
+    """Aircraft horizontally outside the simulation box."""
+    b = params.box
+    x, y = state.pos[..., 0], state.pos[..., 1]
+    out: BoolArray = (x < b.x_min_m) | (x > b.x_max_m) | (y < b.y_min_m) | (y > b.y_max_m)
+    return out
+
+
+def uas_command(
+    v_cmd: FloatArray,
+    state: AircraftState,
+    uas: BoolArray,
+    dyn: DynamicsParams,
+    kernels: Any = None,
+) -> FloatArray:
+    """(W, N, 3) commanded velocity: ``v_cmd`` clipped to the UAS envelope
+    (:func:`hasim.dynamics.integrate.clip_uas_command`) where ``uas``, the state's
+    command elsewhere. ``kernels``: :mod:`hasim.dynamics.dynamics_kernel`, or None."""
+    if kernels is None:
+        out: FloatArray = np.where(uas[..., None], clip_uas_command(v_cmd, dyn), state.vel_cmd)
+        return out
+    lim = np.array([dyn.uas_max_descent_mps, dyn.uas_max_climb_mps, dyn.uas_min_speed_mps,
+                    dyn.uas_max_speed_mps])  # fmt: skip
+    out_k: FloatArray = kernels.uas_command(
+        *as_contiguous(np.float64, v_cmd), *as_contiguous(bool, uas),
+        *as_contiguous(np.float64, state.vel_cmd), lim,
+    )  # fmt: skip
+    return out_k
+
+
+def sequence_waypoints(
+    state: AircraftState, prev: AircraftState, plan: FlightPlan, params: SimParams,
+    kernels: Any = None,
+) -> tuple[IntArray, BoolArray]:  # fmt: skip
+    """:func:`hasim.saa.guidance.advance_waypoints` from ``prev`` to ``state``: the new
+    waypoint index and who reached the last. ``kernels``:
+    :mod:`hasim.saa.guidance_kernel`, or None."""
+    advance: Any = advance_waypoints if kernels is None else kernels.advance_waypoints
+    out: tuple[IntArray, BoolArray] = advance(
+        *as_contiguous(np.float64, state.pos, prev.pos),
+        *as_contiguous(np.int64, state.wp_index),
+        *as_contiguous(np.float64, plan.waypoints),
+        *as_contiguous(np.int64, plan.n_waypoints),
+        float(params.uas_capture_radius_m),
+    )
+    return out
+
+
+def plan_velocity(
+    state: AircraftState, plan: FlightPlan, params: SimParams, kernels: Any = None
+) -> FloatArray:
+    """What each aircraft would fly without a conflict (m/s).
+
+    UAS: waypoint guidance at cruise speed. Manned: the velocity of the pilot's
+    commanded heading and pitch at its constant speed. ``kernels``:
+    :mod:`hasim.saa.guidance_kernel` (the same bits in one loop), or None.
+    """
+    dyn = params.dynamics
+    if kernels is not None:
+        out_k: FloatArray = kernels.plan_velocity(
+            *as_contiguous(np.float64, state.pos, plan.waypoints),
+            *as_contiguous(np.int64, state.wp_index, plan.n_waypoints),
+            *as_contiguous(np.float64, state.speed, state.psi_cmd, state.theta_cmd),
+            *as_contiguous(np.int64, state.kind),
+            float(dyn.uas_max_climb_mps), float(dyn.uas_max_descent_mps),
+        )  # fmt: skip
+        return out_k
+    target = plan.current_target(state.wp_index)
+    v_uas = waypoint_velocity(
+        state.pos, target, state.speed, dyn.uas_max_climb_mps, dyn.uas_max_descent_mps
+    )
+    v_man = heading_pitch_to_velocity(state.speed, state.psi_cmd, state.theta_cmd)
+    out: FloatArray = np.where((state.kind == UAS)[..., None], v_uas, v_man)
+    return out
