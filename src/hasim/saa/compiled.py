@@ -6,9 +6,11 @@ list from :func:`hasim.geometry.pruning.candidate_pairs` and the first half of
 aircraft with its current velocity (step 1 of the SAA step), choose its earliest
 one, test its plan velocity against the latched and the chosen intruder (step 2),
 and update the latch (step 3). The resolution (step 4) runs on the few chosen rows
-through the reference's numpy code (:func:`hasim.saa.detection.resolve_chosen`),
-except the envelope's grid choice, :func:`pick_grid` (one loop over rows x
-candidates instead of (m, C) arrays; the candidates themselves are built in numpy).
+through :func:`hasim.saa.detection.resolve_chosen`, which calls a resolver's own
+kernels (``resolve_compiled``: :mod:`hasim.saa.fasano_kernel`,
+:mod:`hasim.saa.mujumdar_kernel`, :mod:`hasim.saa.mvp_kernel`) and the envelope's:
+:func:`clip_check` (clip and conflict check), :func:`grid_candidates` and
+:func:`pick_grid` (one loop over rows x candidates instead of (m, C) arrays).
 
 Pairs are found by sweep-and-prune over the swept boxes of the look-ahead segments
 in sphere space (z scaled by ``R_h / R_v``, DESIGN 4), each box inflated by ``R/2``
