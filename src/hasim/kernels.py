@@ -1,11 +1,12 @@
 """Choosing and loading the compiled kernels (docs/benchmarks.md, "Kernels").
 
-The kernels are numba functions in modules of their layer
+The kernels are numba functions in modules of their layer, named ``*_kernel``
 (:mod:`hasim.saa.scan_kernel`, :mod:`hasim.dynamics.dynamics_kernel`,
-:mod:`hasim.sim.metrics_kernel`) that import numba at their top. They give the numpy
+:mod:`hasim.sim.metrics_kernel`, :mod:`hasim.pilots.observation_kernel`, ...;
+docs/design.md lists them), that import numba at their top. They give the numpy
 reference path's bits (tested), so the path is a matter of speed only: a config that
 does not name one gets :func:`auto_kernels`, the compiled path for runs long enough to
-repay numba's import (about 0.6 s per process with its on-disk cache warm, about 10 s
+repay numba's import (about 0.7 s per process with its on-disk cache warm, about 19 s
 once after an install), else numpy. They are imported only through
 :func:`import_kernels`, when a run uses them. numba is a core dependency; where it
 cannot be imported, the automatic choice is numpy, and asking for "compiled" is one

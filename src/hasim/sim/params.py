@@ -54,11 +54,12 @@ class SimParams:
         record_every_s: trajectory recording period, s (None: no recording).
         dense_pair_limit: worlds of at most this many aircraft track every pair
             densely (per-pair minimum separations); larger ones use pruned pairs.
-        kernels: "numpy" (the reference path) or "compiled" (the SAA conflict scan,
-            the envelope's grid choice, the per-step metrics' pairs and offsets and the
-            dynamics step as numba kernels, :mod:`hasim.saa.compiled`,
-            :mod:`hasim.sim.metrics_kernel`, :mod:`hasim.dynamics.dynamics_kernel`;
-            needs the ``kernels`` extra). Both give the same results
+        kernels: "numpy" (the reference path) or "compiled" (the SAA scan and
+            resolvers, the envelope, guidance, dynamics, metrics, the pilots'
+            observation pairs and the DO-365 well clear as numba kernels, e.g.
+            :mod:`hasim.saa.compiled`, :mod:`hasim.sim.metrics_kernel`,
+            :mod:`hasim.dynamics.dynamics_kernel`; docs/design.md lists them; needs
+            numba, a core dependency). Both give the same results
             (docs/benchmarks.md, "Kernels").
         daa: DO-365 alerting of the UAS (``[daa]``, :mod:`hasim.saa.daa`), or None: off.
     """
