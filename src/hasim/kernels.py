@@ -34,9 +34,11 @@ __all__ = [
 
 AUTO_COMPILED_MIN_WORK: int = 200_000
 """Aircraft-steps (aircraft slots x worlds x steps) from which :func:`auto_kernels` picks
-the compiled path. numba's warm import, 0.57 s, is what numpy spends on about 80000
-aircraft-steps at 191 aircraft (722 sim-s/wall-s), and the compiled path saves about
-half of each step (docs/benchmarks.md, "Kernels"): it pays from about 160000."""
+the compiled path. Set when numba's warm import took 0.57 s (what numpy spends on about
+80000 aircraft-steps at 191 aircraft) and the compiled path saved about half of a step:
+it paid from about 160000. With every kernel of the second round the warm load is
+0.70 s (about 89000 aircraft-steps of numpy at N = 191) and the saving five sixths, so
+it pays from about 107000; the threshold is kept (docs/benchmarks.md, "Kernels")."""
 
 
 class NumbaMissingError(UserError, ImportError):
