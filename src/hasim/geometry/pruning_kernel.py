@@ -20,6 +20,7 @@ from hasim.kernel_ops import fmax, fmin
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
+    "box_overlaps",
     "candidate_pairs",
     "emit",
     "pair_buffer",
@@ -91,29 +92,35 @@ def _boxes(
 
 
 @numba.njit(cache=True, nogil=True)
-def _sweep(lo: FloatArray, hi: FloatArray, active: BoolArray, out: IntArray) -> int:
-    """Write the overlapping pairs into ``out`` (3, cap); their count, or -1 if full."""
-    n_w = active.shape[0]
+def _overlaps_into(sb: FloatArray, order: IntArray, m: int, out: IntArray) -> int:
+    """Write the overlapping pairs of :func:`box_overlaps` into ``out`` (3, cap) as
+    (0, a, b); their count, or -1 when ``out`` is full."""
     k = 0
-    for w in range(n_w):
-        ids = np.flatnonzero(active[w])
-        m = ids.size
-        if m < 2:
-            continue
-        blo, bhi = np.empty((m, 3)), np.empty((m, 3))
-        for s in range(m):
-            blo[s], bhi[s] = lo[w, ids[s]], hi[w, ids[s]]
-        order, sb = sweep_order(blo, bhi, m)
-        for s in range(m):
-            top, l1, l2, h1, h2 = sb[s, 3], sb[s, 1], sb[s, 2], sb[s, 4], sb[s, 5]
-            for u in range(s + 1, m):
-                if sb[u, 0] > top:
-                    break
-                if l1 <= sb[u, 4] and sb[u, 1] <= h1 and l2 <= sb[u, 5] and sb[u, 2] <= h2:
-                    k = emit(out, k, w, ids[order[s]], ids[order[u]])
-                    if k < 0:
-                        return -1
+    for s in range(m):
+        top, l1, l2, h1, h2 = sb[s, 3], sb[s, 1], sb[s, 2], sb[s, 4], sb[s, 5]
+        for u in range(s + 1, m):
+            if sb[u, 0] > top:
+                break
+            if l1 <= sb[u, 4] and sb[u, 1] <= h1 and l2 <= sb[u, 5] and sb[u, 2] <= h2:
+                k = emit(out, k, 0, order[s], order[u])
+                if k < 0:
+                    return -1
     return k
+
+
+@numba.njit(cache=True, nogil=True)
+def box_overlaps(lo: FloatArray, hi: FloatArray, m: int) -> tuple[IntArray, IntArray]:
+    """The pairs (a, b), a < b, of the first m boxes (rows of ``lo``, ``hi``) whose closed
+    intervals overlap on all three axes: a sort-and-sweep along the most selective axis
+    (:func:`sweep_order`), the other two tested. Shared by the candidate pairs here and
+    the SAA scan (:func:`hasim.saa.scan_kernel.scan`)."""
+    order, sb = sweep_order(lo, hi, m)
+    out = pair_buffer(m, 0)
+    k = _overlaps_into(sb, order, m, out)
+    while k < 0:
+        out = pair_buffer(m, out.shape[1])
+        k = _overlaps_into(sb, order, m, out)
+    return out[1, :k], out[2, :k]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -125,11 +132,26 @@ def candidate_pairs(
     c = 0.5 * (1.0 + _REL_SLACK)
     half = np.array([d * c, d * c, h * c])
     lo, hi = _boxes(pos, vel, active, half, lookahead_s)
-    out = pair_buffer(active.size, 0)
-    k = _sweep(lo, hi, active, out)
-    while k < 0:
-        out = pair_buffer(active.size, out.shape[1])
-        k = _sweep(lo, hi, active, out)
+    per_world = []
+    total = 0
+    for w in range(active.shape[0]):
+        ids = np.flatnonzero(active[w])
+        m = ids.size
+        if m < 2:
+            continue
+        blo, bhi = np.empty((m, 3)), np.empty((m, 3))
+        for s in range(m):
+            blo[s], bhi[s] = lo[w, ids[s]], hi[w, ids[s]]
+        a, b = box_overlaps(blo, bhi, m)
+        per_world.append((w, ids[a], ids[b]))  # ids ascend, so i < j
+        total += a.size
+    out = np.empty((3, total), np.int64)
+    k = 0
+    for w, i, j in per_world:
+        out[0, k : k + i.size] = w
+        out[1, k : k + i.size] = i
+        out[2, k : k + i.size] = j
+        k += i.size
     return sorted_pairs(out, k, n)
 
 

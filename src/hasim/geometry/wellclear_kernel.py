@@ -13,13 +13,14 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from hasim.geometry.wellclear import _STILL_MPS
 from hasim.kernel_ops import fmax, fmin
 from hasim.types import BoolArray, FloatArray
 
 __all__ = ["wcv_intervals", "wcv_now"]
 
-_STILL2: float = 1e-9 * 1e-9  # hasim.geometry.wellclear._STILL_MPS squared
-_STILL: float = 1e-9
+_STILL: float = _STILL_MPS
+_STILL2: float = _STILL_MPS * _STILL_MPS  # as the reference squares it
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -26,6 +26,7 @@ against DAIDALUS's own output. Vectorised over pairs; SI units.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -49,6 +50,7 @@ __all__ = [
     "raw_alert_levels",
     "raw_levels",
     "volume_row",
+    "volume_rows",
 ]
 
 Region = Literal["NONE", "FAR", "MID", "NEAR"]
@@ -148,10 +150,9 @@ def level_intervals(
     if compiled:
         from hasim.kernels import as_contiguous, import_kernels
 
-        vols = np.array([volume_row(lvl.volume) for lvl in params.alerter.levels])
         s, v = as_contiguous(np.float64, s, v)
         out = import_kernels("hasim.geometry.wellclear_kernel").wcv_intervals(
-            s, v, vols, float(params.lookahead_s)
+            s, v, volume_rows(params.alerter), float(params.lookahead_s)
         )
         return [(out[k, 0], out[k, 1]) for k in range(out.shape[0])]
     return [wcv_interval(s, v, lvl.volume, params.lookahead_s) for lvl in params.alerter.levels]
@@ -160,6 +161,14 @@ def level_intervals(
 def volume_row(vol: WellClearVolume) -> tuple[float, float, float, float]:
     """(DTHR, ZTHR, TTHR, TCOA) of a volume, the layout of the well-clear kernels."""
     return (vol.dthr_m, vol.zthr_m, vol.tthr_s, vol.tcoa_s)
+
+
+@functools.lru_cache(maxsize=16)
+def volume_rows(alerter: Alerter) -> FloatArray:
+    """(L, 4) :func:`volume_row` of every level of ``alerter`` (read-only; computed once)."""
+    out = np.array([volume_row(lvl.volume) for lvl in alerter.levels])
+    out.flags.writeable = False
+    return out
 
 
 def raw_levels(

@@ -116,6 +116,9 @@ class DaaMonitor:
     ) -> None:
         self.params, self.dt_s, self.player = params, dt_s, player
         self.compiled = compiled  # the well-clear tests by numba (the same bits)
+        levels = params.alerting.alerter.levels
+        self._dwc = levels[min(1, len(levels) - 1)].volume  # the DAA well clear (loss of it)
+        self._dwc_row = np.array(volume_row(self._dwc))  # the same, kernel layout
         real = state.active if player is None else state.active | player.tr.tracked
         # (tracks that start later are real aircraft too)
         own = real if params.ownships == "all" else real & (state.kind == UAS)
@@ -174,12 +177,11 @@ class DaaMonitor:
         self.last = alert
         per_ac = np.where(self.own & state.active, 0, -1).astype(np.int64)
         np.maximum.at(per_ac, (w, i), np.where(act, alert, -1))
-        dwc = p.alerter.levels[min(1, len(p.alerter.levels) - 1)].volume
         if self.compiled:
             (sc, vc), k = as_contiguous(np.float64, s, v), import_kernels(_WCV)
-            lowc_pair = act & k.wcv_now(sc, vc, np.array(volume_row(dwc)))
+            lowc_pair = act & k.wcv_now(sc, vc, self._dwc_row)
         else:
-            lowc_pair = act & wcv(s, v, dwc)
+            lowc_pair = act & wcv(s, v, self._dwc)
         lowc = np.zeros(state.active.shape, bool)
         lowc[w[lowc_pair], i[lowc_pair]] = True
         if lowc_pair.any():
@@ -221,7 +223,7 @@ class DaaMonitor:
                 ttv.append(np.where(t_in < t_out, t_in, np.inf))
             else:
                 ttv.append(np.full(sel.size, np.nan))
-        dthr = p.alerter.levels[min(1, len(p.alerter.levels) - 1)].volume.dthr_m
+        dthr = self._dwc.dthr_m
         tm = tau_mod(s[:, :2], v[:, :2], dthr)
         vv = np.einsum("ij,ij->i", v[:, :2], v[:, :2])
         sv = np.einsum("ij,ij->i", s[:, :2], v[:, :2])

@@ -11,7 +11,7 @@ import numba
 import numpy as np
 
 from hasim.geometry.cpa import V_EPS
-from hasim.geometry.pruning_kernel import sweep_order
+from hasim.geometry.pruning_kernel import box_overlaps
 from hasim.kernel_ops import fclip, fmax, fmin
 from hasim.types import BoolArray, FloatArray, IntArray
 
@@ -134,30 +134,24 @@ def scan(
                 hi[a, ax] = a1 + half + slack
         if m < 2:
             continue
-        order, sb = sweep_order(lo, hi, m)
-        for s in range(m):
-            top, l1, l2, h1, h2 = sb[s, 3], sb[s, 1], sb[s, 2], sb[s, 4], sb[s, 5]
-            for u in range(s + 1, m):
-                if sb[u, 0] > top:
-                    break
-                if sb[u, 1] > h1 or l1 > sb[u, 4] or sb[u, 2] > h2 or l2 > sb[u, 5]:
-                    continue
-                a, b = order[s], order[u]
-                i, j = ids[a], ids[b]
-                if not (equipped[w, i] or equipped[w, j]):
-                    continue
-                # one test serves both directions: seen from j, r and v_rel are exactly
-                # negated (IEEE subtraction is antisymmetric) and every product, sum and
-                # root of the test then rounds to the same value
-                c, t = pair_test(p, v, v, w, i, j, radius, la)
-                if not c:
-                    continue
-                if equipped[w, i]:
-                    n_conf[w] += 1
-                    offer(best_t, best_j, w, i, j, t)
-                if equipped[w, j]:
-                    n_conf[w] += 1
-                    offer(best_t, best_j, w, j, i, t)
+        box_a, box_b = box_overlaps(lo, hi, m)
+        for q in range(box_a.size):
+            i, j = ids[box_a[q]], ids[box_b[q]]
+            if not (equipped[w, i] or equipped[w, j]):
+                continue
+            # one test serves both directions: seen from j, r and v_rel are exactly
+            # negated (IEEE subtraction is antisymmetric) and every product, sum and
+            # root of the test then rounds to the same value; the earliest conflict
+            # (offer: by time, then index) does not depend on the pairs' order
+            c, t = pair_test(p, v, v, w, i, j, radius, la)
+            if not c:
+                continue
+            if equipped[w, i]:
+                n_conf[w] += 1
+                offer(best_t, best_j, w, i, j, t)
+            if equipped[w, j]:
+                n_conf[w] += 1
+                offer(best_t, best_j, w, j, i, t)
     chosen = np.full((n_w, n), -1, np.int64)
     chosen_plan = np.zeros((n_w, n), np.bool_)
     new_lat = np.full((n_w, n), -1, np.int64)

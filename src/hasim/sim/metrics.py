@@ -165,6 +165,10 @@ class MetricsAccumulator:
 
             self.kernels = import_kernels("hasim.sim.metrics_kernel")
             (self.verts,) = as_contiguous(np.float64, self.verts)
+            p = params  # fold_pairs' distances: proximity (twice the minima), LoS, NMAC
+            self._pair_limits = np.array(
+                [2 * p.los_h_m, 2 * p.los_v_m, p.los_h_m, p.los_v_m, p.nmac_h_m, p.nmac_v_m]
+            )
         self.los_events = np.zeros((w, 3), np.int64)
         self.nmac_events = np.zeros((w, 3), np.int64)
         self.time_in_los = np.zeros((w, 3))
@@ -238,11 +242,10 @@ class MetricsAccumulator:
 
     def _fold_pairs_compiled(self, state: AircraftState, dt: float) -> None:
         """:meth:`update_pairs` of large worlds by :func:`hasim.sim.metrics_kernel.fold_pairs`."""
-        p, sp = self.params, self.sparse
-        lim = np.array([2 * p.los_h_m, 2 * p.los_v_m, p.los_h_m, p.los_v_m, p.nmac_h_m, p.nmac_v_m])
+        sp = self.sparse
         table, self.prev_los, self.prev_nmac, self.in_los = self.kernels.fold_pairs(
             *as_contiguous(np.float64, state.pos), *as_contiguous(bool, state.active),
-            self.kind, lim, float(dt), (sp.keys, sp.min_h, sp.min_v, sp.los, sp.nmac),
+            self.kind, self._pair_limits, float(dt), (sp.keys, sp.min_h, sp.min_v, sp.los, sp.nmac),
             self.prev_los, self.prev_nmac, self.los_events, self.nmac_events, self.time_in_los,
         )  # fmt: skip
         sp.keys, sp.min_h, sp.min_v, sp.los, sp.nmac = table

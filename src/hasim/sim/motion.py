@@ -11,6 +11,7 @@ same bits.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -79,13 +80,20 @@ def uas_command(
     if kernels is None:
         out: FloatArray = np.where(uas[..., None], clip_uas_command(v_cmd, dyn), state.vel_cmd)
         return out
-    lim = np.array([dyn.uas_max_descent_mps, dyn.uas_max_climb_mps, dyn.uas_min_speed_mps,
-                    dyn.uas_max_speed_mps])  # fmt: skip
     out_k: FloatArray = kernels.uas_command(
         *as_contiguous(np.float64, v_cmd), *as_contiguous(bool, uas),
-        *as_contiguous(np.float64, state.vel_cmd), lim,
+        *as_contiguous(np.float64, state.vel_cmd), _uas_limits(dyn),
     )  # fmt: skip
     return out_k
+
+
+@functools.lru_cache(maxsize=16)
+def _uas_limits(dyn: DynamicsParams) -> FloatArray:
+    """(max descent, max climb, min speed, max speed) of the UAS, m/s (read-only)."""
+    out = np.array([dyn.uas_max_descent_mps, dyn.uas_max_climb_mps, dyn.uas_min_speed_mps,
+                    dyn.uas_max_speed_mps])  # fmt: skip
+    out.flags.writeable = False
+    return out
 
 
 def sequence_waypoints(
