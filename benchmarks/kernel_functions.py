@@ -68,6 +68,14 @@ k.scan_reference(z3, b, 0.0, np.array([1]), np.ones((1, 3, 1), bool), np.ones(5)
 k.track_encounters(z3, b, 0.0, 1.0, np.zeros((3, 1), np.int64), np.zeros((2, 1)),
                    np.zeros((1, 2, 3)), np.zeros((1, 2, 3)), np.ones(8), np.zeros((3, 1)),
                    np.zeros((2, 1), bool), np.zeros((2, 1)), np.zeros((3, 2)))
+y = import_kernels("hasim.pilots.dynamic_kernel")
+b8, p8 = np.zeros((1, 3), np.int8), np.zeros((3, 1, 3), np.int8)
+y.belief_rule(b, b8, i3, b8, b8, b8, b, p8, p8, np.full((1, 3, 3), 1 / 3), i3, b8,
+              np.ones(3) / 3, np.array([1, 2, 1]), 1, 0.5, 1e-12, True, True)
+o = import_kernels("hasim.pilots.observation_tail_kernel")
+z1, zm = np.zeros(3), np.zeros((3, 3))
+terms = o.attended_terms(zm, zm, np.zeros((3, 3, 3)), z1, np.full(3, -1), 3, zm, 2.3, 0.8, 0.5)
+o.observation_fields(np.ones(3, bool), np.full(3, -1), zm, *([z1] * 15), 0.01)
 print(f"{time.perf_counter() - t0:.2f}")
 """
 

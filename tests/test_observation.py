@@ -463,3 +463,25 @@ def test_compiled_cylinder_conflict_equals_conflict_within() -> None:
         assert np.array_equal(c, [g[0] for g in got])
         assert t_in.tobytes() == np.array([g[1] for g in got]).tobytes()
         assert c.sum() > 500
+
+
+def test_compiled_wrap_pi_and_mod_equal_numpys_bits() -> None:
+    """The tail kernel's wrap_pi and np.mod against numpy on 40000 seeded angles, the
+    boundaries (+-pi, the floats next to them, multiples of 2 pi) and signed zeros."""
+    pytest.importorskip("numba")
+    from hasim.pilots.observation_tail_kernel import npmod
+    from hasim.pilots.observation_tail_kernel import wrap_pi as wrap_kernel
+
+    rng = np.random.default_rng(21)
+    pi = math.pi
+    edges = [pi, -pi, 0.0, -0.0, 2 * pi, -2 * pi, 3 * pi, -3 * pi, 1e-300, -1e-300, 1e6]
+    edges += [float(np.nextafter(e, s)) for e in (pi, -pi) for s in (-9.0, 9.0)]
+    x = np.concatenate([rng.uniform(-4 * pi, 4 * pi, 40000), edges])
+    want = wrap_pi(x)
+    got = np.array([wrap_kernel(float(a)) for a in x])
+    assert want.tobytes() == got.tobytes()
+    b = np.array([2 * pi, -2 * pi, 3.0, -0.5])
+    for bb in b:
+        m = np.array([npmod(float(a), float(bb)) for a in x])
+        assert np.mod(x, bb).tobytes() == m.tobytes()
+    assert np.count_nonzero(np.abs(x) > pi) > 10000  # the wrapping branch ran

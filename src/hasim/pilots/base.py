@@ -1,4 +1,5 @@
-"""The pilot-policy Protocol and the context a policy decides from (DESIGN 6)."""
+"""The pilot-policy Protocol, the context a policy decides from, and the engine's hook that
+records the level each pilot played (DESIGN 6)."""
 
 from __future__ import annotations
 
@@ -7,13 +8,13 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
-from hasim.dynamics.state import AircraftState, FlightPlan
+from hasim.dynamics.state import MANNED, AircraftState, FlightPlan
 from hasim.types import BoolArray, Int8Array, IntArray
 
 if TYPE_CHECKING:
     from hasim.pilots.observation import Observation, ObservationParams
 
-__all__ = ["DecisionContext", "PilotPolicy", "PilotSet"]
+__all__ = ["DecisionContext", "PilotPolicy", "PilotSet", "with_current_levels"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,3 +85,31 @@ class PilotSet:
 
     policies: tuple[PilotPolicy, ...]
     assignment: IntArray
+
+
+def with_current_levels(state: AircraftState, pilots: PilotSet) -> AircraftState:
+    """``state`` with ``level`` set to each dynamic policy's level on its aircraft.
+
+    For every policy of ``pilots`` that exposes a (W, N) ``current_level`` array
+    (e.g. :class:`DynamicLevelK`), the active manned aircraft it controls
+    (``pilots.assignment == k``) get that level; every other entry keeps
+    ``state.level``. The engine calls this right after the pilots decide, so the
+    recorder and the metrics see the level each pilot actually played.
+    """
+    level = state.level
+    changed = False
+    manned = state.active & (state.kind == MANNED)
+    for k, policy in enumerate(pilots.policies):
+        cur = _current_level(policy)
+        if cur is None or cur.shape != level.shape:
+            continue
+        level = np.where(manned & (pilots.assignment == k), cur, level)
+        changed = True
+    if not changed:
+        return state
+    return state.replace(level=level.astype(np.int8))
+
+
+def _current_level(policy: PilotPolicy) -> Int8Array | None:
+    cur = getattr(policy, "current_level", None)
+    return cur if isinstance(cur, np.ndarray) else None

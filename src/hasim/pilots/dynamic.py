@@ -65,18 +65,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Literal, Protocol, get_args, runtime_checkable
+from typing import Literal, Protocol, get_args, runtime_checkable
 
 import numpy as np
 
 from hasim.dynamics.state import MANNED, AircraftState
 from hasim.pilots.actions import STRAIGHT
-from hasim.pilots.base import DecisionContext, PilotSet
+from hasim.pilots.base import DecisionContext, with_current_levels
 from hasim.pilots.observation import Observation, ObservationParams
 from hasim.types import BoolArray, FloatArray, Int8Array, IntArray
-
-if TYPE_CHECKING:
-    from hasim.pilots.base import PilotPolicy
 
 __all__ = [
     "BEST_REPLY",
@@ -265,7 +262,7 @@ class DynamicLevelK:
         up = min(self.base_level + 1, MAX_LEVEL)
         literal = variant == "literal"
         played = {int(k) for k in self.reply_table}
-        self._needed = (
+        self.needed_levels: tuple[int, ...] = (
             tuple(sorted({self.base_level, up})) if literal else tuple(sorted({0, 1, 2} | played))
         )
         self.current_level: Int8Array = np.zeros((0, 0), np.int8)
@@ -293,7 +290,7 @@ class DynamicLevelK:
         """Start a run: beliefs at the prior, base level everywhere, no memory."""
         self._init(state.n_worlds, state.n_aircraft)
 
-    def _act(self, ctx: DecisionContext, level: int, obs: Observation) -> Int8Array:
+    def level_actions(self, ctx: DecisionContext, level: int, obs: Observation) -> Int8Array:
         """Level ``level``'s actions for every aircraft (one call per instant, cached)."""
         policy = self.policies[level]
         key = ("levelk-act", id(policy), self.obs_params)
@@ -341,6 +338,10 @@ class DynamicLevelK:
         att = obs.intruder
         has = ctx.controlled & (obs.status == 1) & (att >= 0)
         j = np.where(att >= 0, att, 0).astype(np.int64)
+        if self.variant != "literal" and ctx.kernels == "compiled":
+            from hasim.pilots.dynamic_compiled import decide_compiled
+
+            return decide_compiled(self, ctx, obs, has, att, TIE_RTOL)
         if self.variant == "literal":
             on_conflict = np.full(shape, min(self.base_level + 1, MAX_LEVEL), np.int8)
         else:
@@ -353,7 +354,7 @@ class DynamicLevelK:
         if self.hold:  # keep the conflict's level while anybody is within the horizon
             idle = np.where(ctx.controlled & (obs.traffic == 1), self.current_level, idle)
         level = np.where(has, on_conflict, idle).astype(np.int8)
-        acts = {k: self._act(ctx, k, obs) for k in self._needed}
+        acts = {k: self.level_actions(ctx, k, obs) for k in self.needed_levels}
         action = np.full(shape, STRAIGHT, np.int8)
         for k, a in acts.items():
             action = np.where(level == k, a, action)
@@ -363,31 +364,3 @@ class DynamicLevelK:
         if self.variant != "literal":
             self.prev_pred = np.stack([acts[0], acts[1], acts[2]])
         return action
-
-
-def with_current_levels(state: AircraftState, pilots: PilotSet) -> AircraftState:
-    """``state`` with ``level`` set to each dynamic policy's level on its aircraft.
-
-    For every policy of ``pilots`` that exposes a (W, N) ``current_level`` array
-    (e.g. :class:`DynamicLevelK`), the active manned aircraft it controls
-    (``pilots.assignment == k``) get that level; every other entry keeps
-    ``state.level``. The engine calls this right after the pilots decide, so the
-    recorder and the metrics see the level each pilot actually played.
-    """
-    level = state.level
-    changed = False
-    manned = state.active & (state.kind == MANNED)
-    for k, policy in enumerate(pilots.policies):
-        cur = _current_level(policy)
-        if cur is None or cur.shape != level.shape:
-            continue
-        level = np.where(manned & (pilots.assignment == k), cur, level)
-        changed = True
-    if not changed:
-        return state
-    return state.replace(level=level.astype(np.int8))
-
-
-def _current_level(policy: PilotPolicy) -> Int8Array | None:
-    cur = getattr(policy, "current_level", None)
-    return cur if isinstance(cur, np.ndarray) else None

@@ -36,24 +36,30 @@ from typing import Any, Literal
 import numpy as np
 
 from hasim.dynamics.state import AircraftState
-from hasim.geometry.angles import wrap_pi
 from hasim.pilots.actions import (
-    DOWN,
-    LEFT,
     N_ACTIONS,
-    PITCH_STEP_RAD,
-    RIGHT,
     STRAIGHT,
-    TURN_RAD,
-    UP,
 )
 from hasim.pilots.base import DecisionContext
 from hasim.pilots.clearance import ClearanceParams, clearance_actions, clearance_mask
 from hasim.pilots.encoding import EncodingMode, encode_all_actions
+from hasim.pilots.greedy_table import (
+    GreedyTable,
+    all_action_inputs,
+    build_table,
+    memo_table,
+    state_index,
+)
 from hasim.pilots.mlp import QFunction
+from hasim.pilots.navigation import (
+    DEFAULT_GOAL_ANGLE_RAD,
+    in_goal_region,
+    navigation_actions,
+    navigation_mask,
+)
 from hasim.pilots.observation import Observation, ObservationParams
 from hasim.types import BoolArray, FloatArray, Int8Array, IntArray
-from hasim.units import deg_to_rad, nm_to_m
+from hasim.units import nm_to_m
 
 __all__ = [
     "DEFAULT_GOAL_ANGLE_RAD",
@@ -106,67 +112,6 @@ def value_untransform(z: FloatArray, kind: ValueTransform = "sqrt") -> FloatArra
     return out
 
 
-DEFAULT_GOAL_ANGLE_RAD: float = deg_to_rad(3.0)
-"""Largest angle to the ideal trajectory, in each plane, inside the goal region, rad."""
-
-
-def in_goal_region(obs: Observation, goal_angle_rad: float = DEFAULT_GOAL_ANGLE_RAD) -> BoolArray:
-    """Pilots in the goal region: nothing detected, heading for the destination, straight.
-
-    No intruder detected (status 0), both angles to the ideal trajectory within
-    ``goal_angle_rad`` (``abs(beta_H)``, ``abs(beta_V)``; default 3 deg) and previous
-    action straight. This is the hint-to-goal region of DESIGN 6, made absorbing in
-    training (Riedmiller's S+, value 0) and flown straight at run time
-    (docs/pilots.md, "Training"). 3 deg, not the 1 deg sign deadband: it tells level
-    flight after an avoidance (a few thousand feet off the line, beta_V of 1-2 deg
-    tens of miles out) from a held 10 deg climb, and it is reachable with 45 deg turns
-    after a sideways avoidance. Fields (...) -> (...).
-    """
-    out: BoolArray = (
-        obs.observer
-        & (obs.status == 0)
-        & (np.abs(obs.beta_h) <= goal_angle_rad)
-        & (np.abs(obs.beta_v) <= goal_angle_rad)
-        & (obs.prev_action == STRAIGHT)
-    )
-    return out
-
-
-_NAV_DPSI = np.zeros(N_ACTIONS)
-_NAV_DPSI[LEFT], _NAV_DPSI[RIGHT] = -TURN_RAD, TURN_RAD
-_NAV_DTH = np.zeros(N_ACTIONS)
-_NAV_DTH[UP], _NAV_DTH[DOWN] = PITCH_STEP_RAD, -PITCH_STEP_RAD
-"""Heading and pitch command change of each action, rad (index = action)."""
-
-
-def navigation_mask(obs: Observation) -> BoolArray:
-    """Pilots the navigation rule flies: active, nothing detected, nobody within the
-    horizon. (...)."""
-    out: BoolArray = obs.observer & (obs.status == 0) & (obs.traffic == 0)
-    return out
-
-
-def navigation_actions(obs: Observation) -> Int8Array:
-    """The action bringing the commands closest to the ideal line (module docstring).
-
-    For each of the five actions the commands it would give (heading +-45 deg, pitch
-    +-10 deg clipped to +-10 deg, :func:`hasim.pilots.actions.apply_actions`) are
-    compared with the ideal heading and flight-path angle towards the destination;
-    the action with the smallest ``|heading error| + |pitch error|`` (rad) wins,
-    straight on ties (so a pilot on its line keeps flying it, and a residual smaller
-    than half a step is not chased). Evaluated on the commands, not on the lagging
-    velocity, so it settles without oscillating. Fields (...) -> (...) int8.
-    """
-    psi_err = np.abs(wrap_pi(obs.beta_h_cmd[..., None] + _NAV_DPSI))
-    ideal_th = (obs.pitch_cmd - obs.beta_v_cmd)[..., None]
-    th_new = np.clip(obs.pitch_cmd[..., None] + _NAV_DTH, -PITCH_STEP_RAD, PITCH_STEP_RAD)
-    cost = psi_err + np.abs(th_new - ideal_th)
-    best = np.argmin(cost, axis=-1)
-    keep = cost[..., STRAIGHT] <= np.take_along_axis(cost, best[..., None], -1)[..., 0] + 1e-12
-    out: Int8Array = np.where(keep, STRAIGHT, best).astype(np.int8)
-    return out
-
-
 def _world_runs(world: IntArray) -> list[tuple[int, int]]:
     """[start, stop) of each run of equal values of a sorted world index (``np.nonzero``)."""
     cut = np.flatnonzero(world[1:] != world[:-1]) + 1
@@ -208,6 +153,9 @@ class LevelKPolicy:
         clearance: parameters of the clearance rule (the defaults of
             :class:`~hasim.pilots.clearance.ClearanceParams`; not stored in the sidecar).
         horizon_m: distance horizon, m.
+        greedy_lookup: a greedy sign-encoded policy reads its actions from
+            :meth:`greedy_table` instead of running the network (the same actions;
+            False runs the network, the reference path).
     """
 
     def __init__(
@@ -248,6 +196,7 @@ class LevelKPolicy:
         self.transform: ValueTransform = transform
         self.name = f"level{level}" if name is None else name
         self.meta: dict[str, Any] = {} if meta is None else meta
+        self.greedy_lookup = True
 
     @property
     def horizon_m(self) -> float:
@@ -280,17 +229,27 @@ class LevelKPolicy:
         """
         if self.temperature > 0.0:
             return self._rules(obs, self._choose(self.q_values(obs), rng))
-        rows = self._network_rows(obs, obs.observer)
-        return self._rules(obs, self._network(obs, rows, rng, per_world))
+        masks = self._masks(obs)
+        rows = self._network_rows(obs.observer, masks)
+        return self._rules(obs, self._network(obs, rows, rng, per_world), masks)
 
-    def _network_rows(self, obs: Observation, rows: BoolArray) -> BoolArray:
-        """``rows`` without the pilots a rule decides."""
-        if self.goal_rule:
-            rows = rows & ~in_goal_region(obs, self.goal_angle_rad)
+    def _masks(self, obs: Observation) -> tuple[BoolArray | None, BoolArray | None]:
+        """Where the goal rule and where the navigation rule decide (None: rule off)."""
+        goal = in_goal_region(obs, self.goal_angle_rad) if self.goal_rule else None
+        nav = None
         if self.nav_rule == "destination":
-            rows = rows & ~navigation_mask(obs)
+            nav = navigation_mask(obs)
         elif self.nav_rule == "clearance":
-            rows = rows & ~clearance_mask(obs)
+            nav = clearance_mask(obs)
+        return goal, nav
+
+    def _network_rows(
+        self, rows: BoolArray, masks: tuple[BoolArray | None, BoolArray | None]
+    ) -> BoolArray:
+        """``rows`` without the pilots a rule decides (``masks`` from :meth:`_masks`)."""
+        for m in masks:
+            if m is not None:
+                rows = rows & ~m
         return rows
 
     def _network(
@@ -306,10 +265,25 @@ class LevelKPolicy:
         matrix product does not give a row the same bits in every batch size, so
         batched independent runs (:func:`hasim.sim.engine.simulate_worlds`) need it for
         each world's actions to be those of its run alone. Off, one product for all rows
-        (Monte Carlo encounter batches, whose worlds are one study).
+        (Monte Carlo encounter batches, whose worlds are one study). A greedy
+        sign-encoded policy looks its actions up in :meth:`greedy_table` instead (the
+        actions any batch gives, :mod:`hasim.pilots.greedy_table`), unless a row falls
+        on an unsure state or outside the sign values: then the network runs as above.
         """
         out = np.full(rows.shape, STRAIGHT, dtype=np.int8)
         idx = np.nonzero(rows)
+        if (
+            idx[0].size
+            and self.greedy_lookup
+            and self.temperature == 0.0
+            and self.encoding == "sign"
+        ):
+            s, ok = state_index(obs, idx)
+            if ok:
+                act = self.greedy_table().actions[s]
+                if act.size == 0 or int(act.min()) >= 0:
+                    out[idx] = act
+                    return out
         if idx[0].size:
             x = encode_all_actions(obs, self.encoding)[idx]
             if per_world:
@@ -319,14 +293,44 @@ class LevelKPolicy:
             out[idx] = self._choose(value_untransform(qv, self.transform), rng)
         return out
 
-    def _rules(self, obs: Observation, act: Int8Array) -> Int8Array:
+    def greedy_table(self) -> GreedyTable:
+        """The greedy action of every sign-encoded state (:mod:`hasim.pilots.greedy_table`).
+
+        Built from the network as it is now (keyed by its exact parameters and scaling,
+        so a network trained further gets a new table) and shared within the process.
+        """
+        sc = self.q.scaling
+        key = b"".join(
+            [
+                self.q.mlp.params.tobytes(),
+                np.asarray(sc.x_offset, np.float64).tobytes(),
+                np.asarray(sc.x_scale, np.float64).tobytes(),
+                np.float64(sc.q_scale).tobytes(),
+                self.transform.encode(),
+            ]
+        )
+
+        def make() -> GreedyTable:
+            z = self.q.value(all_action_inputs())
+            return build_table(z, value_untransform(z, self.transform))
+
+        return memo_table(key, make)
+
+    def _rules(
+        self,
+        obs: Observation,
+        act: Int8Array,
+        masks: tuple[BoolArray | None, BoolArray | None] | None = None,
+    ) -> Int8Array:
         """Apply the goal and navigation rules to the network's actions."""
-        if self.goal_rule:
-            act = np.where(in_goal_region(obs, self.goal_angle_rad), STRAIGHT, act).astype(np.int8)
+        goal, mask = self._masks(obs) if masks is None else masks
+        if goal is not None:
+            act = np.where(goal, STRAIGHT, act).astype(np.int8)
+        if mask is None:
+            return act
         if self.nav_rule == "destination":
-            act = np.where(navigation_mask(obs), navigation_actions(obs), act).astype(np.int8)
+            act = np.where(mask, navigation_actions(obs), act).astype(np.int8)
         elif self.nav_rule == "clearance":
-            mask = clearance_mask(obs)
             if np.any(mask):
                 guide = clearance_actions(obs, self.clearance)
                 act = np.where(mask, guide, act).astype(np.int8)
@@ -353,8 +357,9 @@ class LevelKPolicy:
         greedy results there equal :meth:`act_from_obs`.
         """
         obs = ctx.observation(self.obs_params)
-        rows = self._network_rows(obs, ctx.controlled)
-        return self._rules(obs, self._network(obs, rows, ctx.rng, ctx.per_world))
+        masks = self._masks(obs)
+        rows = self._network_rows(ctx.controlled, masks)
+        return self._rules(obs, self._network(obs, rows, ctx.rng, ctx.per_world), masks)
 
     def __repr__(self) -> str:
         nm = self.horizon_m / nm_to_m(1.0)

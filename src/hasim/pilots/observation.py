@@ -66,7 +66,7 @@ from hasim.dynamics.state import AircraftState, FlightPlan
 from hasim.geometry.angles import wrap_pi
 from hasim.geometry.cylinder import T_BIG
 from hasim.geometry.pruning import AUTO_ALL_PAIRS_MAX_N
-from hasim.geometry.track import track_offsets
+from hasim.geometry.track import TrackOffsets, track_offsets
 from hasim.kernels import as_contiguous, import_kernels
 from hasim.pilots.actions import STRAIGHT
 from hasim.pilots.observation_pairs import (
@@ -190,6 +190,51 @@ def _select_compiled(
     return att, count, t_los, traffic, close
 
 
+def _fields_compiled(
+    state: AircraftState, plan: FlightPlan, p: ObservationParams, prev: Int8Array,
+    P: FloatArray, V: FloatArray, F: FloatArray, psi: FloatArray, theta: FloatArray,
+    trk: TrackOffsets, sel: Selection,
+) -> Observation:  # fmt: skip
+    """The :class:`Observation` from the selection, by the kernels of
+    :mod:`hasim.pilots.observation_tail_kernel` around numpy's arctan2 (same bits)."""
+    att, n_det, t_los, traffic, close = sel
+    act = state.active
+    w_n, n = act.shape
+    kern = import_kernels("hasim.pilots.observation_tail_kernel")
+    (a_flat,) = as_contiguous(np.int64, att.ravel())
+    target = soa(plan.final_target())
+    xf, xs, xu, rho, rng, rdot, enc_h, enc_v, d, crn, vd = kern.attended_terms(
+        P, V, F, psi, a_flat, n, target, p.enc_head_on_rad, p.enc_same_dir_rad,
+        p.enc_v_rate_mps,
+    )  # fmt: skip
+    psi_d, th_d = heading_pitch(d)
+    out = kern.observation_fields(
+        *as_contiguous(np.bool_, act.ravel()), a_flat, V, psi, theta, psi_d, th_d,
+        *as_contiguous(np.float64, state.psi_cmd.ravel(), state.theta_cmd.ravel(),
+                       trk.course.ravel()),
+        np.arctan2(xs, xf), np.arctan2(xu, rho), np.arctan2(crn, vd), rng, rdot, enc_h,
+        enc_v, *as_contiguous(np.float64, t_los.ravel()), p.beta_deadband_rad,
+    )  # fmt: skip
+    names = (
+        "status", "phi_h", "phi_v", "beta_h", "beta_v", "sgn_beta_h", "sgn_beta_v",
+        "dev_angle", "enc_h", "enc_v", "range_m", "range_rate", "t_los", "beta_h_cmd",
+        "beta_v_cmd", "pitch_cmd", "course_err", "course_err_cmd", "pitch", "speed",
+    )  # fmt: skip
+    fields = {k: x.reshape(w_n, n) for k, x in zip(names, out, strict=True)}
+    return Observation(
+        intruder=att,
+        n_detected=n_det,
+        prev_action=np.where(act, prev, STRAIGHT).astype(np.int8),
+        traffic=(traffic & act).astype(np.int8),
+        return_conflict=(close & act).astype(np.int8),
+        cross_track_m=np.where(act, trk.cross, 0.0),
+        alt_offset_m=np.where(act, trk.height, 0.0),
+        plan_slope=np.where(act, trk.slope, 0.0),
+        observer=act.copy(),
+        **fields,
+    )
+
+
 def observe(
     state: AircraftState,
     plan: FlightPlan,
@@ -239,7 +284,10 @@ def observe(
         att, n_det, t_los, traffic, close = select(state, P, V, back, F, p)
     else:
         raise ValueError(f"unknown method {method!r}")
+    sel = (att, n_det, t_los, traffic, close)
 
+    if kernels == "compiled":
+        return _fields_compiled(state, plan, p, prev, P, V, F, psi, theta, trk, sel)
     # Angles, range, codes of the attended pair (one shared routine for both paths).
     has = (att >= 0).ravel()
     me = np.arange(w_n * n)

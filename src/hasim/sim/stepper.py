@@ -312,10 +312,11 @@ class Stepper:
             )  # fmt: skip
             resolving = self._manned & (self._latched >= 0)
             if np.any(resolving):
-                _, psi_r, th_r = velocity_to_heading_pitch(v_cmd)
+                # element-wise on the resolving rows only: the same bits as on all rows
+                _, psi_r, th_r = velocity_to_heading_pitch(v_cmd[resolving])
                 th_r = np.clip(th_r, -dyn.max_pitch_rad, dyn.max_pitch_rad)
-                psi_eff = np.where(resolving, psi_r, psi_eff)
-                theta_eff = np.where(resolving, th_r, theta_eff)
+                psi_eff, theta_eff = psi_eff.copy(), theta_eff.copy()
+                psi_eff[resolving], theta_eff[resolving] = psi_r, th_r
         else:
             v_cmd = v_plan
         vel_cmd = uas_command(v_cmd, state, self._uas, dyn, self._dynamics)

@@ -1,0 +1,92 @@
+"""One batched airspace engine call: wall time and where it goes (issue 13).
+
+Simulates W seeds of the responsibility study's airspace run (shared mode, SAA1, trained
+dynamic level-k pilots, kernels compiled) as W worlds of one engine call
+(``simulate_airspace_batch``), after a short warm-up call that loads the kernels and the
+policies, and prints the wall time; ``--profile`` runs the timed call under cProfile and
+prints the cumulative time of the decision, the SAA, the dynamics and the metrics.
+``--preset interaction`` uses the interaction preset (30 UAS looking 7 s ahead).
+
+::
+
+    .venv/bin/python benchmarks/airspace_batch.py [--preset interaction] [--worlds 10]
+        [--duration-s 3600] [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import re
+import time
+from typing import Any
+
+from hasim.studies.airspace.batch import simulate_airspace_batch
+from hasim.studies.airspace.run import parse_airspace_run
+
+PHASES: dict[str, str] = {
+    "decide": "stepper.py:.*\\(_decide\\)",
+    "observe": "observation.py:.*\\(observe\\)",
+    "saa": "stepper.py:.*\\(_saa\\)",
+    "dynamics": "integrate.py:.*\\(step_dynamics\\)",
+    "metrics": "metrics.py:.*\\(update\\)",
+}
+"""Phase -> the function (cProfile's ``file:line(name)``, a regex) whose cumulative time it is."""
+
+
+def base_config(preset: str | None, duration_s: float) -> dict[str, Any]:
+    cfg: dict[str, Any] = {
+        "mode": "shared",
+        "resolver": "fasano",
+        "duration_s": duration_s,
+        "kernels": "compiled",
+        "pilots": "trained",
+    }
+    if preset == "interaction":
+        cfg |= {
+            "levels": {"horizon_nm": 10.0},
+            "saa": {"lookahead_s": 7.0, "zone_horizontal_nm": 6.5, "zone_vertical_ft": 1800.0},
+            "traffic": {"uas": {"count": 30}},
+        }
+    return cfg
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--preset", choices=["paper", "interaction"], default="interaction")
+    ap.add_argument("--worlds", type=int, default=10)
+    ap.add_argument("--duration-s", type=float, default=3600.0)
+    ap.add_argument("--profile", action="store_true")
+    args = ap.parse_args()
+    cfg = parse_airspace_run(base_config(args.preset, args.duration_s), "bench")
+    warm = parse_airspace_run({**cfg.model_dump(), "duration_s": 20.0}, "warm")
+    simulate_airspace_batch(warm, list(range(2)))
+    seeds = list(range(args.worlds))
+    prof = cProfile.Profile() if args.profile else None
+    t0 = time.perf_counter()
+    if prof is not None:
+        prof.enable()
+    simulate_airspace_batch(cfg, seeds)
+    if prof is not None:
+        prof.disable()
+    wall = time.perf_counter() - t0
+    sim_s = args.worlds * args.duration_s
+    print(
+        f"{args.preset} preset, {args.worlds} worlds x {args.duration_s:g} s: wall {wall:.2f} s"
+        f" ({sim_s / wall:.0f} sim-s per wall-s){' under cProfile' if prof else ''}"
+    )
+    if prof is not None:
+        stats = pstats.Stats(prof)
+        for phase, pattern in PHASES.items():
+            rows = [v for k, v in stats.stats.items() if _match(pattern, k)]  # type: ignore[attr-defined]
+            cum = sum(r[3] for r in rows)
+            print(f"  {phase:9s} {cum:6.2f} s ({100 * cum / wall:4.1f}%)")
+
+
+def _match(pattern: str, key: tuple[str, int, str]) -> bool:
+    return re.search(pattern, f"{key[0]}:{key[1]}({key[2]})") is not None
+
+
+if __name__ == "__main__":
+    main()
