@@ -17,20 +17,22 @@ import sys
 from typing import Any
 
 from common import encounter_args, encounter_rows
-from hasim.pilots.dynamic import CAUTIOUS_PRIOR, UNIFORM_PRIOR, DynamicLevelK
+from hasim.pilots.dynamic import CAUTIOUS_PRIOR, UNIFORM_PRIOR, WARY_PRIOR, DynamicLevelK
 from hasim.pilots.registry import PilotSpec, level_policy_for
 
 RULES: dict[str, dict[str, Any]] = {
     "belief (default)": {},
     "belief, uniform prior": {"prior": UNIFORM_PRIOR},
+    "belief, cautious prior at both base levels": {"prior": CAUTIOUS_PRIOR},
     "belief, prior on the own level": {"prior": "own"},
     "belief, no hold": {"hold": False},
     "belief, capped reply": {"reply": "capped"},
     "capped (hasim 0.1)": {"variant": "capped"},
     "literal (paper Fig. 9)": {"variant": "literal"},
 }
-"""Rule name -> DynamicLevelK arguments (``prior="own"``: 0.5 on the pilot's base level)."""
-DYNAMIC = ("D1vL1", "D2vL2", "D1vD1", "D2vD2", "D2vL1", "D1vL2")
+"""Rule name -> DynamicLevelK arguments (``prior="own"``: 0.5 on the pilot's base level).
+The default is the cautious prior at base 1 and the wary prior at base 2."""
+DYNAMIC = ("D1vL1", "D2vL2", "D1vD1", "D2vD2", "D2vL1", "D1vL2", "D1vD2")
 STATIC = ("L1vL1", "L2vL2", "L2vL1", "L1vL2")
 
 
@@ -55,7 +57,10 @@ def factory_for(rule: dict[str, Any]) -> Any:
 def main(argv: list[str] | None = None) -> int:
     args = encounter_args(__doc__, argv)
     h = float(args.horizon_nm)
-    print(f"# {args.n} encounters, seed {args.seed}, {h:g} nm (cautious prior {CAUTIOUS_PRIOR})")
+    print(
+        f"# {args.n} encounters, seed {args.seed}, {h:g} nm "
+        f"(cautious prior {CAUTIOUS_PRIOR}, wary prior {WARY_PRIOR})"
+    )
     static = encounter_rows(args.n, args.seed, h, STATIC)
     print("static: " + ", ".join(f"{p} {100 * static[p]['los_rate']:.2f}%" for p in STATIC))
     print("| rule | " + " | ".join(DYNAMIC) + " | pooled D1vL1 + D2vL2 |")

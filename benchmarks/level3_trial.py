@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from common import DEV_SEED, encounter_rows
-from hasim.pilots.dynamic import DynamicLevelK, Reply
+from hasim.pilots.dynamic import CAUTIOUS_PRIOR, DynamicLevelK, Reply
 from hasim.pilots.levelk import LevelKPolicy
 from hasim.pilots.policy_store import load_policy, load_policy_file, policy_filename
 from hasim.pilots.registry import PilotSpec, level_policy_for
@@ -74,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
                 return spec.build()
             pol: dict[int, Any] = {k: level_policy_for(k, h) for k in (0, 1, 2)}
             pol[3] = l3
-            return DynamicLevelK(int(spec.base_level or 1), pol, reply=reply)
+            # the cautious prior at both base levels, as when this trial was measured
+            return DynamicLevelK(int(spec.base_level or 1), pol, reply=reply, prior=CAUTIOUS_PRIOR)
 
         res = encounter_rows(args.n, args.seed, h, DYNAMIC, make)
         pooled = (res["D1vL1"]["los_count"] + res["D2vL2"]["los_count"]) / (2 * args.n)

@@ -29,6 +29,7 @@ from hasim.pilots.dynamic import (
     CAPPED_REPLY,
     CAUTIOUS_PRIOR,
     CONSISTENT_REPLY,
+    WARY_PRIOR,
     DynamicLevelK,
     LevelActor,
     best_response_level,
@@ -178,24 +179,27 @@ def test_capped_plays_best_response_to_evidenced_level(
         (1, RIGHT, [1 / 3, 1 / 2, 1 / 6], 2),  # acted like level 1: its best response 2
         (1, STRAIGHT, [2 / 3, 1 / 6, 1 / 6], 1),  # like level 0: level 1
         (1, UP, [1 / 3, 1 / 6, 1 / 2], 1),  # like level 2 (the top): what it expects, 1
-        (2, RIGHT, [1 / 3, 1 / 2, 1 / 6], 2),
-        (2, STRAIGHT, [2 / 3, 1 / 6, 1 / 6], 1),
-        (2, UP, [1 / 3, 1 / 6, 1 / 2], 1),  # level 2 meets level 2: down to 1
-        (2, DOWN, [1 / 2, 1 / 4, 1 / 4], 1),  # no level predicted it: the cautious prior
+        (1, DOWN, [1 / 2, 1 / 4, 1 / 4], 1),  # no level predicted it: the cautious prior
+        (2, RIGHT, [1 / 6, 1 / 2, 1 / 3], 2),  # from the wary prior (1/4, 1/4, 1/2)
+        (2, STRAIGHT, [1 / 2, 1 / 6, 1 / 3], 1),
+        (2, UP, [1 / 6, 1 / 6, 2 / 3], 1),  # level 2 meets level 2: down to 1
+        (2, DOWN, [1 / 4, 1 / 4, 1 / 2], 1),  # no level predicted it: the wary prior
     ],
 )
 def test_belief_plays_the_consistent_reply(
     base: int, intruder_did: int, belief: list[float], plays: int
 ) -> None:
-    """The default: cautious prior (0.5, 0.25, 0.25), reply m + 1 below the top, 1 at it."""
+    """The default: the cautious prior (0.5, 0.25, 0.25) at base 1, the wary prior
+    (0.25, 0.25, 0.5) at base 2; reply m + 1 below the top, 1 at it."""
     dyn = DynamicLevelK(base, rules(), PARAMS)
     assert dyn.variant == "belief" and dyn.hold and dyn.reply == "consistent"
-    np.testing.assert_array_equal(dyn.prior, CAUTIOUS_PRIOR)
+    np.testing.assert_array_equal(dyn.prior, CAUTIOUS_PRIOR if base == 1 else WARY_PRIOR)
     st, plan = two(True)
     dyn.reset(st)
     a0 = dyn.decide(ctx(st, plan, [STRAIGHT, STRAIGHT]))
     # First conflict decision, no evidence: the prior says "it will not manoeuvre for me"
-    # (level 0), whose reply is level 1, also for a base-2 pilot.
+    # (level 0) or, at base 2, "it is as sophisticated as I am" (level 2); the reply to
+    # either is level 1.
     assert dyn.current_level[0, 0] == 1 and a0[0, 0] == RIGHT and not dyn.evidence.any()
     a1 = dyn.decide(ctx(st, plan, [int(a0[0, 0]), intruder_did]))
     np.testing.assert_allclose(dyn.belief[0, 0], belief, rtol=0, atol=1e-15)
@@ -214,9 +218,16 @@ def test_belief_plays_the_consistent_reply(
 def test_best_reply_plays_level_3_against_a_level_2_intruder(
     base: int, intruder_did: int, plays: int, action: int
 ) -> None:
-    """reply="best": m + 1 at every level, with a (stand-in) level-3 policy turning left."""
+    """reply="best": m + 1 at every level, with a (stand-in) level-3 policy turning left
+    (from the cautious prior; from the wary one a base-2 pilot plays level 3 at once)."""
     np.testing.assert_array_equal(BEST_REPLY, [1, 2, 3])
-    dyn = DynamicLevelK(base, [*rules(), RulePolicy(3, LEFT)], PARAMS, reply="best")
+    pol = [*rules(), RulePolicy(3, LEFT)]
+    wary = DynamicLevelK(2, pol, PARAMS, reply="best")
+    st, plan = two(True)
+    wary.reset(st)
+    wary.decide(ctx(st, plan, [STRAIGHT, STRAIGHT]))
+    assert wary.current_level[0, 0] == 3
+    dyn = DynamicLevelK(base, pol, PARAMS, reply="best", prior=CAUTIOUS_PRIOR)
     st, plan = two(True)
     dyn.reset(st)
     a0 = dyn.decide(ctx(st, plan, [STRAIGHT, STRAIGHT]))

@@ -8,14 +8,18 @@ is given (reply ``"best"``). Three variants:
 
 ``"belief"`` (default)
     Each pilot keeps a belief over its attended intruder's level in {0, 1, 2}. A new
-    intruder starts from the *cautious* prior (:data:`CAUTIOUS_PRIOR`: most mass on
-    level 0): once a conflict exists, the pilot does not count on the intruder to
-    manoeuvre for it. At every decision where pilot i attends an intruder j, the
-    evidence is which of the level-0/1/2 policies would have taken the action j
-    actually took at the previous decision (``ctx.prev_action[w, j]``), each policy
-    applied to the observation that :func:`~hasim.pilots.observation.observe`
-    computed for j at that decision; the belief adds ``increment`` (0.5) to every
-    matching level and is renormalised (variant B of
+    intruder starts from the prior of the pilot's base level: for base 1 the
+    *cautious* prior (:data:`CAUTIOUS_PRIOR`: most mass on level 0, the level-1
+    pilot's own model: once a conflict exists it does not count on the intruder to
+    manoeuvre for it); for base 2 the *wary* prior (:data:`WARY_PRIOR`: most mass on
+    level 2, an intruder as sophisticated as itself, where level-k vs level-k fails).
+    Both reply level 1 at a conflict's first decision. At every decision where pilot i
+    attends an intruder j, the evidence is which of the level-0/1/2 policies would
+    have taken the action j actually took at the previous decision
+    (``ctx.prev_action[w, j]``), each policy applied to the observation that
+    :func:`~hasim.pilots.observation.observe` computed for j at that decision; the
+    belief adds ``increment`` (0.5) to every matching level and is renormalised
+    (variant B of
     ``shared/notes/nfq-and-levelk.md`` section 3). The update is skipped when the
     three policies predicted the same action (no information) or when j is not a
     manned aircraft (a UAS has no pilot action). On a conflict i plays the
@@ -86,6 +90,7 @@ __all__ = [
     "REPLY_LEVEL_MAX",
     "UNIFORM_PRIOR",
     "VARIANTS",
+    "WARY_PRIOR",
     "DynamicLevelK",
     "LevelActor",
     "Reply",
@@ -118,7 +123,10 @@ REPLIES: dict[str, IntArray] = {
 }
 """Reply tables by name."""
 CAUTIOUS_PRIOR: tuple[float, float, float] = (0.5, 0.25, 0.25)
-"""Prior of the belief variant over a new intruder's level (0, 1, 2): most mass on 0."""
+"""Prior of a base-1 belief pilot over a new intruder's level (0, 1, 2): most mass on 0."""
+WARY_PRIOR: tuple[float, float, float] = (0.25, 0.25, 0.5)
+"""Prior of a base-2 belief pilot over a new intruder's level (0, 1, 2): most mass on 2
+(chosen on development seeds 11 and 12: docs/pilots.md, "How it was chosen")."""
 UNIFORM_PRIOR: tuple[float, float, float] = (1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0)
 """Prior of the capped variant."""
 DEFAULT_INCREMENT: float = 0.5
@@ -184,7 +192,8 @@ class DynamicLevelK:
         variant: ``"belief"`` (default), ``"capped"`` or ``"literal"`` (module docstring).
         increment: belief mass added to each matching level before renormalising.
         prior: initial belief over a new intruder's level (0, 1, 2); normalised
-            (default: the variant's, :data:`CAUTIOUS_PRIOR` for ``"belief"``).
+            (default: the variant's; for ``"belief"`` :data:`CAUTIOUS_PRIOR` at base
+            level 1 and :data:`WARY_PRIOR` at base level 2).
         reply: the reply table of the belief (``"consistent"``, ``"capped"`` or
             ``"best"``; default: the variant's).
         hold: keep a conflict's level while anybody is within the horizon (default:
@@ -235,6 +244,8 @@ class DynamicLevelK:
             if getattr(p, "level", k) != k:
                 raise ValueError(f"dynamic pilot: policy given for level {k} has level {p.level}")
         d_prior, d_reply, d_hold = _DEFAULTS[variant]
+        if variant == "belief" and base_level == 2:
+            d_prior = WARY_PRIOR
         pr = np.asarray(d_prior if prior is None else prior, dtype=np.float64)
         if pr.shape != (N_LEVELS,) or not np.all(np.isfinite(pr)) or np.any(pr <= 0):
             raise ValueError(f"dynamic pilot: prior must be 3 positive numbers, got {prior!r}")
