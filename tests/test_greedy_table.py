@@ -30,6 +30,8 @@ from hasim.sim.params import SimParams
 from hasim.types import Int8Array
 
 SIX = [(k, h) for k in SHIPPED_LEVELS for h in SHIPPED_HORIZONS_NM]
+ALL_INPUTS = all_action_inputs()
+STATE_INPUTS = state_inputs()
 
 
 def _reference(p: LevelKPolicy) -> LevelKPolicy:
@@ -59,7 +61,8 @@ class Spy:
         s, ok = state_index(obs, idx)
         assert ok
         # the enumerated inputs are exactly what the encoder gives these observations
-        np.testing.assert_array_equal(state_inputs()[s], encode_state(obs)[idx])
+        np.testing.assert_array_equal(STATE_INPUTS[s], encode_state(obs)[idx])
+        np.testing.assert_array_equal(ALL_INPUTS[s], encode_all_actions(obs)[idx])
         self.states.update(s.tolist())
         self.rows += int(s.size)
         return got
@@ -170,4 +173,3 @@ def test_build_table_checks_shapes_and_marks_close_calls() -> None:
     assert t.actions[0] == -1 and np.all(t.actions[1:] == 3) and t.n_unsure == 1
     with pytest.raises(ValueError, match="greedy table"):
         build_table(z[:5], z[:5])
-    _ = encode_all_actions  # the layout all_action_inputs repeats (tested above)

@@ -347,12 +347,12 @@ class DynamicLevelK:
         if self.current_level.shape != shape:
             self._init(*shape)
         att = obs.intruder
-        has = ctx.controlled & (obs.status == 1) & (att >= 0)
-        j = np.where(att >= 0, att, 0).astype(np.int64)
         if self.variant != "literal" and ctx.kernels == "compiled":
             from hasim.pilots.dynamic_compiled import decide_compiled
 
-            return decide_compiled(self, ctx, obs, has, att, TIE_RTOL)
+            return decide_compiled(self, ctx, obs, att, TIE_RTOL)
+        has = ctx.controlled & (obs.status == 1) & (att >= 0)
+        j = np.where(att >= 0, att, 0).astype(np.int64)
         if self.variant == "literal":
             on_conflict = np.full(shape, min(self.base_level + 1, MAX_LEVEL), np.int8)
         else:

@@ -16,7 +16,7 @@ from hasim.kernels import as_contiguous, import_kernels
 from hasim.pilots.actions import STRAIGHT
 from hasim.pilots.base import DecisionContext
 from hasim.pilots.observation import Observation
-from hasim.types import BoolArray, Int8Array, IntArray
+from hasim.types import Int8Array, IntArray
 
 if TYPE_CHECKING:
     from hasim.pilots.dynamic import DynamicLevelK
@@ -28,7 +28,6 @@ def decide_compiled(
     pilot: DynamicLevelK,
     ctx: DecisionContext,
     obs: Observation,
-    has: BoolArray,
     att: IntArray,
     tie_rtol: float,
 ) -> Int8Array:
@@ -37,7 +36,8 @@ def decide_compiled(
     Args:
         pilot: the dynamic pilot (its memory is replaced by the new one).
         ctx: the decision context; obs: its observation with the pilot's parameters.
-        has: (W, N) controlled pilots with a detected conflict; att: attended intruders.
+        att: (W, N) attended intruders (-1: none); the kernel finds the controlled
+            pilots with a detected conflict itself.
         tie_rtol: relative tolerance of tied beliefs
             (:data:`hasim.pilots.dynamic.TIE_RTOL`).
     """
