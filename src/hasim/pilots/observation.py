@@ -50,8 +50,9 @@ C#7 below converging (+0.5), C#8 below not converging (+1). See ``docs/pilots.md
 
 Numerics: the detection and the choice of the attended intruder use only +, -, *, /,
 sqrt, comparisons (and a cosine of the fixed half-angles), element-wise; the angles
-and codes are then computed on the (W, N) attended pairs by one shared routine. The
-all-pairs (dense) path and the pruned path therefore return identical arrays.
+and codes are then computed on the (W, N) attended pairs by one shared routine (numpy,
+or its numba twin on the compiled path, around the same numpy arctan2). The all-pairs
+(dense) path and the pruned path therefore return identical arrays.
 """
 
 from __future__ import annotations
@@ -255,10 +256,11 @@ def observe(
             sweep-and-prune candidates that can meet the LoS cylinder within the
             window (:func:`hasim.geometry.pruning.candidate_pairs`, a proven superset
             of the detectable pairs), ``"auto"`` dense for N <= 64. Identical results.
-        kernels: the pruned path's pair terms and the offsets from the planned track
-            by numpy (the reference) or by numba
+        kernels: the pruned path's pair terms, the offsets from the planned track and
+            the per-pilot fields by numpy (the reference) or by numba
             (:func:`hasim.pilots.observation_kernel.select_pruned`,
-            :func:`hasim.geometry.track_kernel.track_parts`): the same bits.
+            :func:`hasim.geometry.track_kernel.track_parts`,
+            :mod:`hasim.pilots.observation_tail_kernel`): the same bits.
 
     Returns:
         The :class:`Observation`, every field (W, N). Signs (heading clockwise from
