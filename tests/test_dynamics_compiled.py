@@ -129,6 +129,31 @@ def test_plan_velocity_and_waypoint_sequencing_equal_the_reference() -> None:
         assert (r_idx > st_.wp_index).sum() > 30 and (r_idx == st_.wp_index).sum() > 100
 
 
+def test_finished_manned_equals_the_reference() -> None:
+    """hasim.saa.guidance_kernel.finished_manned against the numpy einsum: aircraft short
+    of, past and exactly on their destination's plane, zero-length legs, UAS rows."""
+    from hasim.dynamics.state import FlightPlan
+    from hasim.saa import guidance_kernel as gk
+    from hasim.sim.motion import Finish, finished_manned
+
+    rng = np.random.default_rng(8)
+    w, n = 3, 400
+    st_ = _state(rng, w, n, near_box=False)
+    start = st_.pos - rng.normal(0, 4e4, (w, n, 3)) * np.array([1, 1, 0])
+    dest = st_.pos + rng.normal(0, 4e4, (w, n, 3)) * np.array([1, 1, 0.01])
+    dest[:, ::9] = st_.pos[:, ::9]  # exactly on the plane: along == length^2
+    dest[:, 1::9, :2] = start[:, 1::9, :2]  # zero-length leg: never finished
+    plan = FlightPlan(
+        start=start, waypoints=dest[:, :, None, :], n_waypoints=np.ones((w, n), np.int64)
+    )
+    fin = Finish.of(plan)
+    ref = finished_manned(st_, fin)
+    got = finished_manned(st_, fin, gk)
+    np.testing.assert_array_equal(ref, got)
+    manned = st_.kind == MANNED
+    assert ref[manned].sum() > 100 and (~ref[manned]).sum() > 100 and not ref[~manned].any()
+
+
 def test_uas_command_clip_equals_the_reference() -> None:
     """dynamics_kernel.uas_command against clip_uas_command where UAS (the held
     command elsewhere): speeds below, inside and above the band, climb and descent

@@ -361,3 +361,45 @@ def test_compiled_recorders_give_the_numpy_bits(mode: str) -> None:
         assert n[4][0].any()  # nobody resolves: LoS
     for a, b in zip(n, c, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.skipif(not kernels_available(), reason="numba not installed")
+def test_compiled_reference_scan_gives_every_pair_the_numpy_bits() -> None:
+    """The reference scan's kernel skips pairs that cannot change anything (far, and not
+    closer than their minimum so far); every (manned, UAS) pair's window and minimum,
+    not only the encounters', must still be numpy's."""
+    import dataclasses
+
+    from hasim.scenarios.build import build_batch
+    from hasim.sim.engine import simulate_worlds
+    from hasim.studies.airspace.reference import ReferenceScan, reference_inputs
+    from hasim.studies.airspace.run import expand
+
+    cfg = parse_airspace_run(
+        {"mode": "uas", "resolver": "fasano", "pilots": "level0", "duration_s": 900.0,
+         "saa": {"lookahead_s": 7.0}, "traffic": {"uas": {"count": 30}}}
+    )  # fmt: skip
+    built = build_batch([expand(cfg, s).scenario for s in (6, 7)], own_durations=True)
+    p = InteractionParams.of(built.params, 10.0)
+    scans = {}
+    for k in ("numpy", "compiled"):
+        params = dataclasses.replace(built.params, kernels=k)
+        kern = None
+        if k == "compiled":
+            from hasim.kernels import import_kernels
+
+            kern = import_kernels("hasim.studies.airspace.encounter_kernel")
+        scan = ReferenceScan(built.state, built.plan, p, kern)
+        ref_params, ref_pilots = reference_inputs(params, built.state)
+        simulate_worlds(
+            built.state, built.plan, ref_params, ref_pilots, np.random.default_rng(0),
+            [900.0, 900.0], scan,
+        )  # fmt: skip
+        scans[k] = scan
+    a, b = scans["numpy"], scans["compiled"]
+    for name in ("t_in", "t_out", "min_sep"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    valid = a.valid
+    far = valid & np.isnan(a.t_in) & np.isfinite(a.min_sep)
+    assert far.sum() > 1000  # pairs that never met, each with its exact minimum
+    assert (valid & ~np.isnan(a.t_in)).sum() > 20  # and encounters

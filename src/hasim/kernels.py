@@ -6,7 +6,7 @@ The kernels are numba functions in modules of their layer, named ``*_kernel``
 docs/design.md lists them), that import numba at their top. They give the numpy
 reference path's bits (tested), so the path is a matter of speed only: a config that
 does not name one gets :func:`auto_kernels`, the compiled path for runs long enough to
-repay numba's import (about 0.8 s per process with its on-disk cache warm, about 26 s
+repay numba's import (about 0.7 s per process with its on-disk cache warm, about 25 s
 once after an install), else numpy. They are imported only through
 :func:`import_kernels`, when a run uses them. numba is a core dependency; where it
 cannot be imported, the automatic choice is numpy, and asking for "compiled" is one
@@ -38,7 +38,7 @@ the compiled path. Set when numba's warm import took 0.57 s (what numpy spends o
 80000 aircraft-steps at 191 aircraft) and the compiled path saved about half of a step:
 it paid from about 160000. With every kernel of the second round the warm load is
 0.70 s (about 89000 aircraft-steps of numpy at N = 191) and the saving five sixths, so
-it pays from about 107000; with the third round's decision kernels 0.76 s; the threshold
+it pays from about 107000; with the third round's decision kernels 0.69-0.76 s; the threshold
 is kept (docs/benchmarks.md, "Kernels")."""
 
 

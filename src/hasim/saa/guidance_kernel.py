@@ -23,9 +23,10 @@ from hasim.kernel_ops import fclip, fmax
 from hasim.saa.scan_kernel import dot3
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["advance_waypoints", "plan_velocity"]
+__all__ = ["advance_waypoints", "finished_manned", "plan_velocity"]
 
 _UAS: int = 1  # hasim.dynamics.state.UAS
+_MANNED: int = 0  # hasim.dynamics.state.MANNED
 
 
 @numba.njit(cache=True, nogil=True)
@@ -108,3 +109,23 @@ def advance_waypoints(
             new[w, a] = nxt
             reached[w, a] = nxt >= nwp
     return new, reached
+
+
+@numba.njit(cache=True, nogil=True)
+def finished_manned(
+    pos: FloatArray, kind: IntArray, start: FloatArray, leg: FloatArray, length2: FloatArray
+) -> BoolArray:
+    """:func:`hasim.sim.motion.finished_manned`: (W, N) manned aircraft whose horizontal
+    progress along the start -> destination leg reached its length (the destination's
+    plane). The same products and sum as numpy's two-term einsum."""
+    n_w, n = kind.shape
+    done = np.zeros((n_w, n), np.bool_)
+    for w in range(n_w):
+        for a in range(n):
+            if kind[w, a] != _MANNED or not length2[w, a] > 0.0:
+                continue
+            along = (pos[w, a, 0] - start[w, a, 0]) * leg[w, a, 0] + (
+                pos[w, a, 1] - start[w, a, 1]
+            ) * leg[w, a, 1]
+            done[w, a] = along >= length2[w, a]
+    return done

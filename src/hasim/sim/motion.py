@@ -47,13 +47,20 @@ class Finish:
     def of(cls, plan: FlightPlan) -> Finish:
         """From the run's plans."""
         dest = plan.final_target()[..., :2]
-        start = plan.start[..., :2]
+        start = np.ascontiguousarray(plan.start[..., :2])
         leg = dest - start
         return cls(start, leg, np.einsum("...k,...k->...", leg, leg))
 
 
-def finished_manned(state: AircraftState, fin: Finish) -> BoolArray:
-    """Manned aircraft whose horizontal progress passed the destination's plane."""
+def finished_manned(state: AircraftState, fin: Finish, kernels: Any = None) -> BoolArray:
+    """Manned aircraft whose horizontal progress passed the destination's plane.
+    ``kernels``: :mod:`hasim.saa.guidance_kernel` (the same bits), or None: numpy."""
+    if kernels is not None:
+        done_k: BoolArray = kernels.finished_manned(
+            *as_contiguous(np.float64, state.pos), *as_contiguous(np.int8, state.kind),
+            fin.start, fin.leg, fin.length2,
+        )  # fmt: skip
+        return done_k
     along = np.einsum("...k,...k->...", state.pos[..., :2] - fin.start, fin.leg)
     done: BoolArray = (state.kind == MANNED) & (fin.length2 > 0) & (along >= fin.length2)
     return done

@@ -331,7 +331,7 @@ class Stepper:
         wp_index, reached = sequence_waypoints(state, prev, self.plan, params, self._guidance)
         uas_done = reached & uas & prev.active & ~self._tracked
         wp_index = np.where(uas & prev.active, wp_index, state.wp_index)
-        finished = finished_manned(state, self._finish) & ~self._tracked
+        finished = finished_manned(state, self._finish, self._guidance) & ~self._tracked
         gone = outside_box(state, params) | uas_done | finished
         state = state.replace(wp_index=wp_index, active=state.active & ~gone)
         self._latched = np.where(state.active, self._latched, -1)

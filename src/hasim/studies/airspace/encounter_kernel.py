@@ -39,9 +39,18 @@ def scan_reference(
     """Fold one instant into the reference's (W, N, U) ``t_in``, ``t_out``, ``min_sep``.
 
     ``vol`` = (horizon, zone_h, zone_v, los_h, los_v), m.
+
+    A pair is skipped without its two hypot calls when it can change nothing: its
+    vertical term alone is not below its ``min_sep`` (then neither is the maximum), or
+    its squared horizontal distance exceeds, with a relative margin of 1e-9 (far
+    beyond rounding), the squares of the distance that would lower ``min_sep``, of the
+    horizon and of the zone's semi-axis. Every other pair is computed exactly as the
+    reference does, so the results are the same bits.
     """
     horizon, zone_h, zone_v, los_h, los_v = vol[0], vol[1], vol[2], vol[3], vol[4]
     n_w, n, n_u = valid.shape
+    slack = 1.0 + 1e-9
+    far2 = max(horizon, zone_h) ** 2 * slack
     for w in range(n_w):
         for c in range(n_u):
             col = uas_cols[c]
@@ -51,8 +60,13 @@ def scan_reference(
             for a in range(n):
                 if not (valid[w, a, c] and active[w, a]):
                     continue
-                h = np.hypot(ux - pos[w, a, 0], uy - pos[w, a, 1])
+                dx, dy = ux - pos[w, a, 0], uy - pos[w, a, 1]
                 v = abs(uz - pos[w, a, 2])
+                m = min_sep[w, a, c]
+                d2 = dx * dx + dy * dy
+                if d2 > far2 and (v / los_v >= m or d2 > (m * los_h) ** 2 * slack):
+                    continue
+                h = np.hypot(dx, dy)
                 qh, qv = h / zone_h, v / zone_v
                 if np.hypot(h, v) <= horizon or qh * qh + qv * qv <= 1.0:
                     if np.isnan(t_in[w, a, c]):

@@ -144,13 +144,11 @@ def _reference_tracks(
     tracks: list[FloatArray] = [np.empty((0, 3))] * w.size
     uas = np.isin(a, ref.uas_cols)
     col = np.searchsorted(ref.uas_cols, a)
-    for sel, t, pos, cols in (
-        (~uas, ref.sample_t, ref.samples, a),
-        (uas, ref.uas_t, ref.uas_samples, col),
-    ):
+    (t_m, pos_m), (t_u, pos_u) = ref.stacked()
+    for sel, t, pos, cols in ((~uas, t_m, pos_m, a), (uas, t_u, pos_u, col)):
         k = np.flatnonzero(sel)
         if k.size:
-            lines = _polylines(np.asarray(t), np.stack(pos), w[k], cols[k], lo[k], hi[k])
+            lines = _polylines(t, pos, w[k], cols[k], lo[k], hi[k])
             for j, line in zip(k, lines, strict=True):
                 tracks[j] = simplify(line, SIMPLIFY_TOL_M)
     return tracks
@@ -196,6 +194,10 @@ class ReferenceScan:
         self.uas_samples: list[FloatArray] = []
         self.uas_t: list[float] = []
         self.calls = 0
+        self._stacked: (
+            tuple[tuple[int, int], tuple[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
+            | None
+        ) = None
 
     def record(self, state: AircraftState, in_los: BoolArray) -> None:
         """Fold in one instant."""
@@ -226,6 +228,18 @@ class ReferenceScan:
         self.t_out[...] = np.where(inside, state.t, self.t_out)
         sep = np.maximum(h / p.los_h_m, v / p.los_v_m)
         self.min_sep[...] = np.where(both, np.minimum(self.min_sep, sep), self.min_sep)
+
+    def stacked(self) -> tuple[tuple[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+        """``((sample_t, samples), (uas_t, uas_samples))`` as arrays ((T,), (T, W, A, 3)),
+        stacked once for every world's :meth:`world_reference` (again after more steps)."""
+        n = (len(self.sample_t), len(self.uas_t))
+        if self._stacked is None or self._stacked[0] != n:
+            self._stacked = (
+                n,
+                (np.asarray(self.sample_t), np.stack(self.samples)),
+                (np.asarray(self.uas_t), np.stack(self.uas_samples)),
+            )
+        return self._stacked[1], self._stacked[2]
 
     def close(self) -> None:
         """Nothing to write."""
