@@ -43,7 +43,6 @@ s.scan(z3, z3, z3, b, b, np.full((1, 3), -1), 1.0, 1.1, 10.0)
 s.pick(np.zeros((1, 2, 3)), np.zeros((1, 2, 3)), np.zeros((1, 3)), np.ones((1, 3)),
        np.zeros((1, 3)), 1.0, 10.0)
 m.pairs_within(z3, b, 1.0, 1.0)
-m.track_distance_height(z3, np.zeros((1, 3, 2, 3)))
 d.step(z3, z3, z2 + 1, z2, z2, np.zeros((1, 3), np.int8), b, z2, z2, z3, z2, z3,
        0.9, 0.8, 1.0, 0.3, 1.0, -1.0, 1e5)
 d.uas_command(z3, b, z3, np.ones(4))

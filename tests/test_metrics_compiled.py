@@ -72,7 +72,10 @@ def test_track_distance_and_height_equal_the_reference() -> None:
     p = rng.uniform(-60e3, 60e3, (w, n, 3))
     p[1, :5, :2] = verts[1, :5, 2, :2]  # on a vertex: equal distances to two segments
     dist, _, height = polyline_offsets(p, verts)
-    kd, kh = K.track_distance_height(p, verts)
+    kd, kh = np.empty((w, n)), np.empty((w, n))
+    for i, j in np.ndindex(w, n):
+        kd[i, j], z_foot = K.foot_distance_height(p[i, j, 0], p[i, j, 1], verts[i, j])
+        kh[i, j] = p[i, j, 2] - z_foot
     np.testing.assert_array_equal(kd, dist)
     np.testing.assert_array_equal(kh, height)
 

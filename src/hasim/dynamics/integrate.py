@@ -27,6 +27,7 @@ from hasim.dynamics.state import (
     MANNED,
     UAS,
     AircraftState,
+    heading_pitch_on_rows,
     heading_pitch_to_velocity,
     velocity_to_heading_pitch,
 )
@@ -184,17 +185,6 @@ def _lag_factors(dt: float, tau: float, tau_u: float) -> tuple[float, float, flo
     )
 
 
-def _uas_heading_pitch(
-    v_u: FloatArray, uas: BoolArray, psi: FloatArray, theta: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """``psi`` and ``theta`` with the UAS rows set to the heading and pitch of ``v_u``,
-    computed on those rows only (element-wise, so the same bits as on every row)."""
-    _, psi_u, th_u = velocity_to_heading_pitch(v_u[uas])
-    psi, theta = psi.copy(), theta.copy()
-    psi[uas], theta[uas] = psi_u, th_u
-    return psi, theta
-
-
 def _step_compiled(
     state: AircraftState,
     dt: float,
@@ -219,7 +209,7 @@ def _step_compiled(
     )  # fmt: skip
     uas = (state.kind == UAS) & state.active
     if np.any(uas):
-        psi, theta = _uas_heading_pitch(v_u, uas, psi, theta)
+        psi, theta = heading_pitch_on_rows(v_u, uas, psi, theta)
     new = state.replace(
         t=state.t + dt, pos=pos, vel=vel, psi=psi, theta=theta, theta_cmd=theta_cmd,
         vel_cmd=vel_cmd,

@@ -30,6 +30,7 @@ __all__ = [
     "UAS",
     "AircraftState",
     "FlightPlan",
+    "heading_pitch_on_rows",
     "heading_pitch_to_velocity",
     "velocity_to_heading_pitch",
 ]
@@ -65,6 +66,25 @@ def velocity_to_heading_pitch(vel: FloatArray) -> tuple[FloatArray, FloatArray, 
     psi = np.arctan2(vel[..., 0], vel[..., 1])
     theta = np.arctan2(vel[..., 2], vh)
     return speed, psi, theta
+
+
+def heading_pitch_on_rows(
+    vel: FloatArray,
+    rows: BoolArray,
+    psi: FloatArray,
+    theta: FloatArray,
+    max_pitch_rad: float | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Copies of ``psi`` and ``theta`` (..., rad) with the ``rows`` set to the heading and
+    pitch of ``vel[rows]`` (pitch clipped to +-``max_pitch_rad`` if given), computed on
+    those rows only: the functions are element-wise, so the bits are those of the
+    whole array."""
+    _, psi_r, th_r = velocity_to_heading_pitch(vel[rows])
+    if max_pitch_rad is not None:
+        th_r = np.clip(th_r, -max_pitch_rad, max_pitch_rad)
+    psi, theta = psi.copy(), theta.copy()
+    psi[rows], theta[rows] = psi_r, th_r
+    return psi, theta
 
 
 @dataclass(frozen=True, slots=True)

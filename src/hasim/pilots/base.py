@@ -91,7 +91,7 @@ def with_current_levels(state: AircraftState, pilots: PilotSet) -> AircraftState
     """``state`` with ``level`` set to each dynamic policy's level on its aircraft.
 
     For every policy of ``pilots`` that exposes a (W, N) ``current_level`` array
-    (e.g. :class:`DynamicLevelK`), the active manned aircraft it controls
+    (e.g. :class:`hasim.pilots.dynamic.DynamicLevelK`), the active manned aircraft it controls
     (``pilots.assignment == k``) get that level; every other entry keeps
     ``state.level``. The engine calls this right after the pilots decide, so the
     recorder and the metrics see the level each pilot actually played.

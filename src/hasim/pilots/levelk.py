@@ -281,7 +281,7 @@ class LevelKPolicy:
             s, ok = state_index(obs, idx)
             if ok:
                 act = self.greedy_table().actions[s]
-                if act.size == 0 or int(act.min()) >= 0:
+                if int(act.min()) >= 0:  # no row on an unsure state
                     out[idx] = act
                     return out
         if idx[0].size:

@@ -145,9 +145,8 @@ def clip_check(
     Raises:
         hasim.kernels.NumbaMissingError: numba is not installed.
     """
-    bounds = np.stack([env.speed_min, env.speed_max, env.vz_min, env.vz_max]).astype(np.float64)
     out: tuple[FloatArray, BoolArray] = import_kernels(_KERNELS).clip_check(
-        *_as(np.float64, v_ideal, bounds, r_s, v_int_s), float(z_scale), float(radius),
+        *_as(np.float64, v_ideal, _bounds(env), r_s, v_int_s), float(z_scale), float(radius),
         float(lookahead_s),
     )  # fmt: skip
     return out
@@ -168,8 +167,13 @@ def grid_candidates(
     Raises:
         hasim.kernels.NumbaMissingError: numba is not installed.
     """
-    bounds = np.stack([env.speed_min, env.speed_max, env.vz_min, env.vz_max]).astype(np.float64)
     out: tuple[FloatArray, FloatArray] = import_kernels(_KERNELS).grid(
-        *_as(np.float64, v_clip, bounds, sin_h, cos_h), int(n_speeds), float(z_scale)
+        *_as(np.float64, v_clip, _bounds(env), sin_h, cos_h), int(n_speeds), float(z_scale)
     )
     return out
+
+
+def _bounds(env: Envelope) -> FloatArray:
+    """(4, M) speed and vertical-rate bounds of ``env``, the kernels' layout."""
+    out: FloatArray = np.stack([env.speed_min, env.speed_max, env.vz_min, env.vz_max])
+    return out.astype(np.float64)

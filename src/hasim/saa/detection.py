@@ -38,6 +38,7 @@ may conflict with another one, which is then seen at the next step.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -272,14 +273,17 @@ def _compiled_resolve(resolver: Resolver) -> Any:
     """The resolver's ``resolve_compiled`` (its kernels), or None: also None for a
     subclass that overrides ``resolve`` below the class defining ``resolve_compiled``
     (its own ``resolve`` is then the one that must run)."""
-    fast = getattr(resolver, "resolve_compiled", None)
-    if fast is None:
+    if not _kernels_repeat_resolve(type(resolver)):
         return None
-    cls = type(resolver)
-    owner = next(c for c in cls.__mro__ if "resolve_compiled" in c.__dict__)
-    if getattr(cls, "resolve", None) is not owner.__dict__.get("resolve"):
-        return None
-    return fast
+    return resolver.resolve_compiled  # type: ignore[attr-defined]
+
+
+@functools.lru_cache(maxsize=64)
+def _kernels_repeat_resolve(cls: type) -> bool:
+    """``cls`` has a ``resolve_compiled`` defined by the class whose ``resolve`` it
+    inherits (once per class: the step loop asks at every step)."""
+    owner = next((c for c in cls.__mro__ if "resolve_compiled" in c.__dict__), None)
+    return owner is not None and getattr(cls, "resolve", None) is owner.__dict__.get("resolve")
 
 
 def resolve_chosen(

@@ -162,8 +162,7 @@ class Mujumdar:
             np.float64, _as_rows(r), _as_rows(v_own), _as_rows(v_int),
             np.broadcast_to(np.asarray(speed, dtype=np.float64), rows),
         )  # fmt: skip
-        inv_z = float(np.array([1.0, 1.0, 1.0 / self.z_scale])[2])
         out: FloatArray = k.mujumdar(
-            r, v_own, v_int, float(radius), spd, inv_z, self.mode == "absolute"
+            r, v_own, v_int, float(radius), spd, 1.0 / self.z_scale, self.mode == "absolute"
         )
         return out

@@ -10,10 +10,10 @@ path is asked for. The reference path is :mod:`hasim.sim.metrics` (numpy, cKDTre
   of the spread (a pair in proximity is closer than D in x and in y, and than H in
   z), then the exact test of :func:`hasim.geometry.cylinder.los` with its arithmetic
   (``dx dx + dy dy < D D``); sorted by (w, i, j).
-* :func:`track_distance_height` is the distance and height of
+* :func:`foot_distance_height` is one aircraft's distance and height of
   :func:`hasim.sim.metrics.polyline_offsets`, with its arithmetic (2-term dot
   products, which numpy's einsum sums in the same order), the first closest segment
-  on ties as ``argmin``.
+  on ties as ``argmin``; :func:`fold_aircraft` folds it into the deviation integrals.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ __all__ = [
     "fold_pairs",
     "foot_distance_height",
     "pairs_within",
-    "track_distance_height",
 ]
 
 
@@ -114,23 +113,6 @@ def foot_distance_height(px: float, py: float, verts: FloatArray) -> tuple[float
 
 
 @numba.njit(cache=True, nogil=True)
-def track_distance_height(p: FloatArray, verts: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """(W, N) horizontal distance (m) to the polyline and height above its foot (m).
-
-    ``p`` (W, N, 3), ``verts`` (W, N, K+1, 3).
-    """
-    n_w, n = p.shape[0], p.shape[1]
-    dist = np.empty((n_w, n))
-    height = np.empty((n_w, n))
-    for w in range(n_w):
-        for a in range(n):
-            best, z_best = foot_distance_height(p[w, a, 0], p[w, a, 1], verts[w, a])
-            dist[w, a] = best
-            height[w, a] = p[w, a, 2] - z_best
-    return dist, height
-
-
-@numba.njit(cache=True, nogil=True)
 def fold_aircraft(
     prev_pos: FloatArray,
     pos: FloatArray,
@@ -145,7 +127,7 @@ def fold_aircraft(
     """The per-aircraft part of :meth:`hasim.sim.metrics.MetricsAccumulator.update`, in
     place: distance flown (``np.linalg.norm``'s ``(x + y) + z``), time active, and the
     time integrals of the horizontal and vertical distance to the plan
-    (:func:`track_distance_height`), for the aircraft that were active (``moved``)."""
+    (:func:`foot_distance_height`), for the aircraft that were active (``moved``)."""
     n_w, n = moved.shape
     for w in range(n_w):
         for a in range(n):

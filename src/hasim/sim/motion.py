@@ -4,7 +4,7 @@ motion helpers; :mod:`hasim.sim.stepper`).
 :func:`plan_velocity` (UAS waypoint guidance, manned commanded heading and pitch),
 :func:`uas_command` (the UAS command clipped to its envelope), :func:`sequence_waypoints`,
 and the retirement tests :func:`finished_manned` and :func:`outside_box`. With
-``kernels`` (the compiled path) the first three run as numba kernels of
+``kernels`` (the compiled path) all but :func:`outside_box` run as numba kernels of
 :mod:`hasim.saa.guidance_kernel` and :mod:`hasim.dynamics.dynamics_kernel`, with the
 same bits.
 """

@@ -32,7 +32,7 @@ from hasim.dynamics.state import (
     UAS,
     AircraftState,
     FlightPlan,
-    velocity_to_heading_pitch,
+    heading_pitch_on_rows,
 )
 from hasim.dynamics.tracks import TrackPlayer
 from hasim.geometry.pruning import candidate_pairs
@@ -312,11 +312,9 @@ class Stepper:
             )  # fmt: skip
             resolving = self._manned & (self._latched >= 0)
             if np.any(resolving):
-                # element-wise on the resolving rows only: the same bits as on all rows
-                _, psi_r, th_r = velocity_to_heading_pitch(v_cmd[resolving])
-                th_r = np.clip(th_r, -dyn.max_pitch_rad, dyn.max_pitch_rad)
-                psi_eff, theta_eff = psi_eff.copy(), theta_eff.copy()
-                psi_eff[resolving], theta_eff[resolving] = psi_r, th_r
+                psi_eff, theta_eff = heading_pitch_on_rows(
+                    v_cmd, resolving, psi_eff, theta_eff, dyn.max_pitch_rad
+                )
         else:
             v_cmd = v_plan
         vel_cmd = uas_command(v_cmd, state, self._uas, dyn, self._dynamics)
