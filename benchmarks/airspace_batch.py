@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import pstats
-import re
 import time
 from typing import Any
 
+from common import print_phases
 from hasim.studies.airspace.batch import simulate_airspace_batch
 from hasim.studies.airspace.run import parse_airspace_run
 
@@ -77,15 +76,7 @@ def main() -> None:
         f" ({sim_s / wall:.0f} sim-s per wall-s){' under cProfile' if prof else ''}"
     )
     if prof is not None:
-        stats = pstats.Stats(prof)
-        for phase, pattern in PHASES.items():
-            rows = [v for k, v in stats.stats.items() if _match(pattern, k)]  # type: ignore[attr-defined]
-            cum = sum(r[3] for r in rows)
-            print(f"  {phase:9s} {cum:6.2f} s ({100 * cum / wall:4.1f}%)")
-
-
-def _match(pattern: str, key: tuple[str, int, str]) -> bool:
-    return re.search(pattern, f"{key[0]}:{key[1]}({key[2]})") is not None
+        print_phases(prof, wall, PHASES)
 
 
 if __name__ == "__main__":

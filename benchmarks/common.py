@@ -14,9 +14,11 @@ BlueSky (always in its own venv, through a subprocess).
 from __future__ import annotations
 
 import argparse
+import cProfile
 import csv
 import math
 import os
+import pstats
 import re
 import statistics
 import subprocess
@@ -42,6 +44,7 @@ __all__ = [
     "encounter_rows",
     "generate_traffic",
     "median",
+    "print_phases",
     "read_traffic_csv",
     "run_bluesky",
     "write_traffic_csv",
@@ -225,6 +228,24 @@ def run_bluesky(
     # simspan / wall carry more digits than the printed one-decimal rate.
     rate = float(fields["simspan"].rstrip("s")) / float(fields["wall"].rstrip("s"))
     return BlueSkyRun(True, rate, fields, wall)
+
+
+def print_phases(prof: cProfile.Profile, wall_s: float, phases: dict[str, str]) -> None:
+    """Print each phase's cumulative time under ``prof`` and its share of ``wall_s``.
+
+    A phase is a regular expression over ``file:line(function)`` of the profile's rows.
+    """
+    stats = pstats.Stats(prof)
+    width = max(len(p) for p in phases)
+    for phase, pattern in phases.items():
+        rx = re.compile(pattern)
+        rows = [
+            v
+            for k, v in stats.stats.items()  # type: ignore[attr-defined]
+            if rx.search(f"{k[0]}:{k[1]}({k[2]})") is not None
+        ]
+        cum = sum(r[3] for r in rows)
+        print(f"  {phase:{width}s} {cum:6.2f} s ({100 * cum / wall_s:4.1f}%)")
 
 
 def median(values: Sequence[float]) -> float:

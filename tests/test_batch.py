@@ -24,7 +24,8 @@ from hasim.runner.study import StudyPlan
 from hasim.runner.sweep import run_plan
 from hasim.scenarios.build import build_batch, build_scenario
 from hasim.scenarios.loader import parse_scenario
-from hasim.sim.engine import RandomDrawError, simulate, simulate_worlds
+from hasim.sim.engine import RandomDrawError, fly_worlds, simulate, simulate_worlds
+from hasim.sim.stepper import Stepper
 from hasim.studies.airspace.batch import simulate_airspace_batch
 from hasim.studies.airspace.run import (
     expand,
@@ -128,6 +129,49 @@ def test_worlds_with_own_durations_end_where_their_run_ends() -> None:
     with pytest.raises(ValueError, match="3 positive durations"):
         simulate_worlds(built.state, built.plan, built.params, built.pilots,
                         np.random.default_rng(0), [30.0, 0.0, 60.0])  # fmt: skip
+
+
+class _Positions:
+    """A recorder that keeps every instant's positions, activity and LoS flags."""
+
+    every_s = 1.0
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[float, bytes, bytes, bool]] = []
+
+    def record(self, state: Any, in_los: Any) -> None:
+        self.rows.append((state.t, state.pos.tobytes(), state.active.tobytes(), bool(in_los.any())))
+
+    def close(self) -> None:
+        pass
+
+    def abort(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize("kernels", KERNELS)
+def test_flying_without_metrics_gives_the_same_motion(kernels: str) -> None:
+    """fly_worlds (the reference runs) records the states simulate_worlds records, every
+    instant and bit for bit, with worlds of their own durations; no LoS is reported and
+    a stepper without metrics has no result."""
+    import dataclasses
+
+    cfgs = [_head_on(0, d) for d in (30.0, 90.0, 60.0)]
+    built = build_batch(cfgs, own_durations=True)
+    params = dataclasses.replace(built.params, kernels=kernels)
+    args = (built.state, built.plan, params, built.pilots, np.random.default_rng(0))
+    full, bare = _Positions(), _Positions()
+    simulate_worlds(*args, [30.0, 90.0, 60.0], full)
+    fly_worlds(*args, [30.0, 90.0, 60.0], bare)
+    assert len(full.rows) == 91
+    assert [r[:3] for r in full.rows] == [r[:3] for r in bare.rows]
+    assert any(r[3] for r in full.rows) and not any(r[3] for r in bare.rows)  # head-on: LoS
+    run = Stepper(*args, metrics=False)
+    run.step()
+    with pytest.raises(RuntimeError, match="keeps no metrics"):
+        run.result()
+    with pytest.raises(ValueError, match="3 positive durations"):
+        fly_worlds(*args, [30.0, -1.0, 60.0], bare)
 
 
 def test_a_policy_that_draws_is_refused_in_a_batch() -> None:

@@ -292,6 +292,28 @@ def test_simplified_track_stays_within_tolerance(pts: list[tuple[float, ...]], t
     assert np.all(dist <= tol * (1 + 1e-9) + 1e-6)
 
 
+@pytest.mark.skipif(not kernels_available(), reason="numba not installed")
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(*(st.floats(-1e5, 1e5, allow_nan=False),) * 3), min_size=3, max_size=40),
+    st.floats(0.0, 500.0),
+    st.integers(0, 3),
+)
+def test_compiled_simplify_keeps_the_numpy_vertices(
+    pts: list[tuple[float, ...]], tol: float, repeat: int
+) -> None:
+    """The kernel keeps the vertices numpy keeps, on any polyline: repeated and
+    collinear points (equal distances, zero-length spans), a zero tolerance."""
+    from hasim.kernels import import_kernels
+
+    kern = import_kernels("hasim.studies.airspace.encounter_kernel")
+    line = np.asarray(pts, dtype=float)
+    if repeat:  # repeated vertices and a straight run through the first
+        line = np.concatenate([line, np.repeat(line[:1], repeat, axis=0), line[:1] * 2.0])
+    a, b = simplify(line, tol), simplify(line, tol, kern)
+    assert a.tobytes() == b.tobytes()
+
+
 def test_a_straight_track_keeps_its_ends() -> None:
     line = np.linspace([0.0, 0.0, 0.0], [1e5, 2e4, 300.0], 200)
     assert simplify(line, 1.0).shape == (2, 3)
@@ -304,13 +326,13 @@ def test_memoised_references_give_the_same_figures(monkeypatch: pytest.MonkeyPat
     b = build_scenario(cfg)
     memo = ReferenceMemo(4)
     calls: list[int] = []
-    real = engine.simulate_worlds
+    real = engine.fly_worlds
 
     def counted(*args: Any, **kw: Any) -> Any:
         calls.append(1)
         return real(*args, **kw)
 
-    monkeypatch.setattr(engine, "simulate_worlds", counted)
+    monkeypatch.setattr(engine, "fly_worlds", counted)
     rows = []
     for _ in range(2):
         tr = encounter_tracker(b.state, b.plan, b.params, 10.0, [600.0], ["k"], memo)

@@ -265,7 +265,7 @@ class EnvCore:
         self._obs = self._observe()
         a = len(slots)
         done = np.zeros(a, bool)
-        los = self.run.metrics.in_los[0, slots].copy()
+        los = self.run.in_los[0, slots].copy()
         return StepOut(self._encode(self._obs), np.zeros(a), np.zeros((a, 4)), done, done, 0.0, los)
 
     @property
@@ -318,7 +318,7 @@ class EnvCore:
         los = np.zeros(self._slots.shape, bool)
         for _ in range(min(run.params.decide_every, run.n_steps - run.k)):
             run.step()
-            los |= run.metrics.in_los[0, self._slots]
+            los |= run.in_los[0, self._slots]
         obs = self._observe()
         comps = reward_components(self._obs, obs, run.state, self.reward_params)[0, self._slots]
         self._obs = obs

@@ -238,7 +238,7 @@ def generate_encounters(
         need = n - have
         d = _draw(need, n_intruders, rng, p)
         g = _geometry(d, p)
-        sel = g.pop("ok")
+        sel = g.pop("ok").astype(bool, copy=False)  # the one boolean entry
         kept.append({key: v[sel] for key, v in (d | g).items()})
         have, drawn, rounds = have + int(sel.sum()), drawn + need, rounds + 1
         if have >= n:

@@ -10,6 +10,7 @@ The run is a pure function of its inputs: all randomness comes from ``rng``.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from hasim.sim.recorder import Recorder
 from hasim.sim.result import SimResult
 from hasim.sim.stepper import Stepper
 
-__all__ = ["RandomDrawError", "SimResult", "simulate", "simulate_worlds"]
+__all__ = ["RandomDrawError", "SimResult", "fly_worlds", "simulate", "simulate_worlds"]
 
 
 class RandomDrawError(RuntimeError):
@@ -89,17 +90,57 @@ def simulate_worlds(
         ValueError: ``durations_s`` does not have one positive duration per world.
         RandomDrawError: a policy drew random numbers (with more than one world).
     """
-    if len(durations_s) != state.n_worlds or not all(d > 0 for d in durations_s):
-        raise ValueError(f"simulate_worlds: need {state.n_worlds} positive durations")
-    steps = [round(d / params.dt_s) for d in durations_s]
+    steps = _world_steps("simulate_worlds", state, params, durations_s)
     before = rng.bit_generator.state
     result, ended = _simulate(state, plan, params, pilots, rng, recorder, None, steps)
+    _check_no_draws(state, rng, before)
+    return [ended[w] if w in ended else result.world(w) for w in range(state.n_worlds)]
+
+
+def fly_worlds(
+    state: AircraftState,
+    plan: FlightPlan,
+    params: SimParams,
+    pilots: PilotSet,
+    rng: np.random.Generator,
+    durations_s: Sequence[float],
+    recorder: Recorder,
+) -> None:
+    """Fly W worlds, each for its own duration, only for what ``recorder`` records.
+
+    The motion of :func:`simulate_worlds` (the same states at every step, each world
+    made inactive after its duration), without the metrics: no result, and the
+    recorder sees no aircraft in LoS. For runs whose recorder is their only output
+    (the reference runs of :mod:`hasim.studies.airspace.reference`).
+
+    Raises:
+        ValueError: ``durations_s`` does not have one positive duration per world.
+        RandomDrawError: a policy drew random numbers (with more than one world).
+    """
+    steps = _world_steps("fly_worlds", state, params, durations_s)
+    before = rng.bit_generator.state
+    run = Stepper(state, plan, params, pilots, rng, recorder, steps, metrics=False)
+    for _ in range(run.n_steps):
+        run.step()
+    _check_no_draws(state, rng, before)
+
+
+def _world_steps(
+    caller: str, state: AircraftState, params: SimParams, durations_s: Sequence[float]
+) -> list[int]:
+    """Each world's number of steps, ``round(duration / dt)``; ValueError if not W positive."""
+    if len(durations_s) != state.n_worlds or not all(d > 0 for d in durations_s):
+        raise ValueError(f"{caller}: need {state.n_worlds} positive durations")
+    return [round(d / params.dt_s) for d in durations_s]
+
+
+def _check_no_draws(state: AircraftState, rng: np.random.Generator, before: Any) -> None:
+    """RandomDrawError if ``rng`` moved from ``before`` in a batch of several worlds."""
     if state.n_worlds > 1 and rng.bit_generator.state != before:
         raise RandomDrawError(
             "a pilot policy drew random numbers: worlds batched in one call cannot each "
             "get their own draws; simulate them one by one"
         )
-    return [ended[w] if w in ended else result.world(w) for w in range(state.n_worlds)]
 
 
 def _simulate(

@@ -211,13 +211,16 @@ class Stepper:
         world_steps: per world, the step after which it ends (its state and metrics
             kept in :attr:`ended`, its aircraft made inactive); None: every world
             runs ``params.n_steps``.
+        metrics: False: no metrics are kept (a run flown only for its ``recorder``,
+            which then gets no aircraft in LoS; :meth:`result` and :attr:`ended` are
+            not available). The motion is the same.
 
     Attributes:
         state: the current state.
         k: steps done.
         n_steps: steps of the whole run.
         prev_action: (W, N) each pilot's last action code.
-        metrics: the metrics accumulated so far.
+        metrics: the metrics accumulated so far (None without metrics).
         ended: results of the worlds of ``world_steps`` that have ended.
         timings_s: wall time per phase so far (benchmarks only).
     """
@@ -231,6 +234,7 @@ class Stepper:
         rng: np.random.Generator,
         recorder: Recorder | None = None,
         world_steps: Sequence[int] | None = None,
+        metrics: bool = True,
     ) -> None:
         state.validate()
         tracks = plan.tracks
@@ -250,7 +254,8 @@ class Stepper:
                 self._ends.setdefault(n_w, []).append(w)
         self.ended: dict[int, SimResult] = {}
         self._resolver = resolver_from_params(params.saa)
-        self.metrics = MetricsAccumulator(state, plan, params)
+        self.metrics = MetricsAccumulator(state, plan, params) if metrics else None
+        self._no_los = np.zeros(state.active.shape, bool)
         self.prev_action: Int8Array = np.full(state.active.shape, STRAIGHT, dtype=np.int8)
         self._latched: IntArray = np.full(state.active.shape, -1, dtype=np.int64)
         self._compiled = params.kernels == "compiled"
@@ -279,7 +284,7 @@ class Stepper:
         phases = ("decide", "saa", "dynamics", "metrics", "record")
         self.timings_s: dict[str, float] = dict.fromkeys(phases, 0.0)
         if recorder is not None:
-            recorder.record(state, self.metrics.in_los)
+            recorder.record(state, self.in_los)
         self._t0 = state.t
         self.k = 0
         self._level_off = LevelOff.of(state, plan, params)
@@ -336,16 +341,19 @@ class Stepper:
         if self.daa is not None:
             state = self.daa.update(state)
         c3 = time.perf_counter()
-        self.metrics.update(prev, state, clipped, uas_done, params.dt_s)
+        if self.metrics is not None:
+            self.metrics.update(prev, state, clipped, uas_done, params.dt_s)
         c4 = time.perf_counter()
         if self.recorder is not None and (k + 1) % self._rec_every == 0:
-            self.recorder.record(state, self.metrics.in_los)
+            self.recorder.record(state, self.in_los)
         if k + 1 in self._ends:
             stop = self._ends[k + 1]
-            kept = SimResult(
-                state, self.metrics.summary(state, self._t0), k + 1, self.timings_s, self.daa
-            )
-            self.ended.update({w: kept.world(w) for w in stop})
+            if self.metrics is not None:
+                kept = SimResult(
+                    state, self.metrics.summary(state, self._t0), k + 1, self.timings_s,
+                    self.daa,
+                )  # fmt: skip
+                self.ended.update({w: kept.world(w) for w in stop})
             still = state.active.copy()
             still[stop] = False
             if self._tracks is not None:
@@ -362,8 +370,19 @@ class Stepper:
         self.state = state
         self.k = k + 1
 
+    @property
+    def in_los(self) -> BoolArray:
+        """(W, N) aircraft in LoS now, for the recorder (none without metrics)."""
+        return self._no_los if self.metrics is None else self.metrics.in_los
+
     def result(self) -> SimResult:
-        """The run so far as a :class:`~hasim.sim.result.SimResult` (every world)."""
+        """The run so far as a :class:`~hasim.sim.result.SimResult` (every world).
+
+        Raises:
+            RuntimeError: the stepper keeps no metrics.
+        """
+        if self.metrics is None:
+            raise RuntimeError("Stepper.result: this run keeps no metrics (metrics=False)")
         return SimResult(
             self.state, self.metrics.summary(self.state, self._t0), self.k, self.timings_s,
             self.daa,

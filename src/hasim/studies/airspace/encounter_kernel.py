@@ -17,11 +17,11 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from hasim.kernel_ops import fmax, fmin
+from hasim.kernel_ops import fclip, fmax, fmin
 from hasim.sim.metrics_kernel import foot_distance_height
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["scan_reference", "track_encounters"]
+__all__ = ["scan_reference", "simplify_keep", "track_encounters"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -44,31 +44,35 @@ def scan_reference(
     vertical term alone is not below its ``min_sep`` (then neither is the maximum), or
     its squared horizontal distance exceeds, with a relative margin of 1e-9 (far
     beyond rounding), the squares of the distance that would lower ``min_sep``, of the
-    horizon and of the zone's semi-axis. Every other pair is computed exactly as the
-    reference does, so the results are the same bits.
+    horizon and of the zone's semi-axis. A pair that is that far but may lower its
+    minimum skips the inside test and its second hypot (it is outside the horizon
+    and the zone: ``hypot(h, v) >= h``). Every other pair is computed exactly as the
+    reference does, so the results are the same bits. The loops run in the (W, N, U)
+    arrays' memory order.
     """
     horizon, zone_h, zone_v, los_h, los_v = vol[0], vol[1], vol[2], vol[3], vol[4]
     n_w, n, n_u = valid.shape
     slack = 1.0 + 1e-9
     far2 = max(horizon, zone_h) ** 2 * slack
     for w in range(n_w):
-        for c in range(n_u):
-            col = uas_cols[c]
-            if not active[w, col]:
+        for a in range(n):  # (w, a, c): the (W, N, U) arrays in memory order
+            if not active[w, a]:
                 continue
-            ux, uy, uz = pos[w, col, 0], pos[w, col, 1], pos[w, col, 2]
-            for a in range(n):
-                if not (valid[w, a, c] and active[w, a]):
+            ax, ay, az = pos[w, a, 0], pos[w, a, 1], pos[w, a, 2]
+            for c in range(n_u):
+                col = uas_cols[c]
+                if not (valid[w, a, c] and active[w, col]):
                     continue
-                dx, dy = ux - pos[w, a, 0], uy - pos[w, a, 1]
-                v = abs(uz - pos[w, a, 2])
+                dx, dy = pos[w, col, 0] - ax, pos[w, col, 1] - ay
+                v = abs(pos[w, col, 2] - az)
                 m = min_sep[w, a, c]
                 d2 = dx * dx + dy * dy
-                if d2 > far2 and (v / los_v >= m or d2 > (m * los_h) ** 2 * slack):
+                far_pair = d2 > far2
+                if far_pair and (v / los_v >= m or d2 > (m * los_h) ** 2 * slack):
                     continue
                 h = np.hypot(dx, dy)
                 qh, qv = h / zone_h, v / zone_v
-                if np.hypot(h, v) <= horizon or qh * qh + qv * qv <= 1.0:
+                if not far_pair and (np.hypot(h, v) <= horizon or qh * qh + qv * qv <= 1.0):
                     if np.isnan(t_in[w, a, c]):
                         t_in[w, a, c] = t
                     t_out[w, a, c] = t
@@ -135,3 +139,38 @@ def track_encounters(
             dev[1, at] = fmax(dev[1, at], dz)
             if dist > off_h or dz > off_v:
                 dev[2, at] += dt
+
+
+@numba.njit(cache=True, nogil=True)
+def simplify_keep(line: FloatArray, tol: float) -> BoolArray:
+    """The vertices of ``line`` (n >= 3, 3) that
+    :func:`hasim.studies.airspace.reference.simplify` keeps (its arithmetic, term by
+    term; the first of equal largest distances splits, as ``np.argmax`` picks)."""
+    n = line.shape[0]
+    keep = np.zeros(n, np.bool_)
+    keep[0] = True
+    keep[n - 1] = True
+    stack = np.empty((n, 2), np.int64)
+    stack[0, 0], stack[0, 1] = 0, n - 1
+    top = 1
+    while top > 0:
+        top -= 1
+        a, b = stack[top, 0], stack[top, 1]
+        if b - a < 2:
+            continue
+        s0, s1, s2 = line[b, 0] - line[a, 0], line[b, 1] - line[a, 1], line[b, 2] - line[a, 2]
+        length2 = s0 * s0 + s1 * s1 + s2 * s2
+        best, k = -1.0, a + 1
+        for i in range(a + 1, b):
+            r0, r1, r2 = line[i, 0] - line[a, 0], line[i, 1] - line[a, 1], line[i, 2] - line[a, 2]
+            u = fclip((r0 * s0 + r1 * s1 + r2 * s2) / length2, 0.0, 1.0) if length2 > 0 else 0.0
+            q0, q1, q2 = r0 - u * s0, r1 - u * s1, r2 - u * s2
+            d = np.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+            if d > best or (d != d and best == best):
+                best, k = d, i
+        if best > tol:
+            keep[k] = True
+            stack[top, 0], stack[top, 1] = a, k
+            stack[top + 1, 0], stack[top + 1, 1] = k, b
+            top += 2
+    return keep

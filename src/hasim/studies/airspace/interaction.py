@@ -292,7 +292,7 @@ def encounter_tracker(
             :func:`hasim.studies.airspace.summary.reference_key`.
         memo: where references are kept (None: always simulate).
     """
-    from hasim.sim.engine import simulate_worlds
+    from hasim.sim.engine import fly_worlds
 
     p = InteractionParams.of(params, horizon_nm)
     kernels = None
@@ -306,7 +306,7 @@ def encounter_tracker(
         scan = ReferenceScan(sub, sub_plan, p, kernels)
         ref_params, ref_pilots = reference_inputs(params, sub)
         rng = np.random.default_rng(0)  # level-0 draws nothing
-        simulate_worlds(
+        fly_worlds(
             sub, sub_plan, ref_params, ref_pilots, rng, [durations_s[w] for w in missing], scan
         )
         for i, w in enumerate(missing):

@@ -89,22 +89,30 @@ class InteractionParams:
 
 
 def reference_inputs(params: SimParams, state: AircraftState) -> tuple[SimParams, PilotSet]:
-    """The reference run's parameters and pilots: no sense and avoid, and every manned
+    """The reference run's parameters and pilots: no sense and avoid, no DO-365 monitor
+    (it moves nobody: ``daa`` is not in the reference's key either), and every manned
     aircraft flown by level-0 (straight to its destination); the rest as the run's."""
     pilots = PilotSet((Level0(),), np.where(state.kind == MANNED, 0, -1).astype(np.int64))
-    return dataclasses.replace(params, saa_equipped="none"), pilots
+    return dataclasses.replace(params, saa_equipped="none", daa=None), pilots
 
 
-def simplify(line: FloatArray, tol_m: float) -> FloatArray:
+def simplify(line: FloatArray, tol_m: float, kernels: Any = None) -> FloatArray:
     """The vertices of a polyline that matter (Ramer-Douglas-Peucker, 3D, tolerance m).
 
     Every dropped vertex lies within ``tol_m`` of the kept polyline's segment that
     spans it, so distances to the result differ from distances to ``line`` by at most
-    ``tol_m``. The first and last vertex are kept.
+    ``tol_m``. The first and last vertex are kept. The dot products and norms are
+    written out term by term (no BLAS, whose summation order and fused multiply-adds
+    vary with the machine), so the kernel (``kernels``:
+    :mod:`hasim.studies.airspace.encounter_kernel`, or None: numpy) keeps the same
+    vertices.
     """
     n = line.shape[0]
     if n <= 2:
         return line
+    if kernels is not None:
+        kept: FloatArray = line[kernels.simplify_keep(as_contiguous(np.float64, line)[0], tol_m)]
+        return kept
     keep = np.zeros(n, bool)
     keep[[0, n - 1]] = True
     stack = [(0, n - 1)]
@@ -112,11 +120,13 @@ def simplify(line: FloatArray, tol_m: float) -> FloatArray:
         a, b = stack.pop()
         if b - a < 2:
             continue
-        seg = line[b] - line[a]
+        s0, s1, s2 = (float(x) for x in line[b] - line[a])
         rel = line[a + 1 : b] - line[a]
-        length2 = float(seg @ seg)
-        u = np.clip(rel @ seg / length2, 0.0, 1.0) if length2 > 0 else np.zeros(b - a - 1)
-        d = np.linalg.norm(rel - u[:, None] * seg, axis=1)
+        length2 = s0 * s0 + s1 * s1 + s2 * s2
+        dot = rel[:, 0] * s0 + rel[:, 1] * s1 + rel[:, 2] * s2
+        u = np.clip(dot / length2, 0.0, 1.0) if length2 > 0 else np.zeros(b - a - 1)
+        q0, q1, q2 = rel[:, 0] - u * s0, rel[:, 1] - u * s1, rel[:, 2] - u * s2
+        d = np.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
         k = int(np.argmax(d))
         if d[k] > tol_m:
             keep[a + 1 + k] = True
@@ -150,7 +160,7 @@ def _reference_tracks(
         if k.size:
             lines = _polylines(t, pos, w[k], cols[k], lo[k], hi[k])
             for j, line in zip(k, lines, strict=True):
-                tracks[j] = simplify(line, SIMPLIFY_TOL_M)
+                tracks[j] = simplify(line, SIMPLIFY_TOL_M, ref.kernels)
     return tracks
 
 
