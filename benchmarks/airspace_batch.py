@@ -5,12 +5,15 @@ dynamic level-k pilots, kernels compiled) as W worlds of one engine call
 (``simulate_airspace_batch``), after a short warm-up call that loads the kernels and the
 policies, and prints the wall time; ``--profile`` runs the timed call under cProfile and
 prints the cumulative time of the decision, the SAA, the dynamics and the metrics.
-``--preset interaction`` uses the interaction preset (30 UAS looking 7 s ahead).
+``--preset interaction`` uses the interaction preset (30 UAS looking 7 s ahead);
+``--daa`` adds DO-365B alerting of the UAS and ``--uas N`` sets their number
+(``--daa --uas 3``: the configuration of ``hasim paper``'s ``daa`` stage,
+``examples/daa_study.toml``).
 
 ::
 
-    .venv/bin/python benchmarks/airspace_batch.py [--preset interaction] [--worlds 10]
-        [--duration-s 3600] [--profile]
+    .venv/bin/python benchmarks/airspace_batch.py [--preset interaction] [--daa] [--uas N]
+        [--worlds 10] [--duration-s 3600] [--profile]
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ PHASES: dict[str, str] = {
     "saa": "stepper.py:.*\\(_saa\\)",
     "dynamics": "integrate.py:.*\\(step_dynamics\\)",
     "metrics": "metrics.py:.*\\(update\\)",
+    "DO-365 monitor": "daa.py:.*\\(update\\)",
 }
 """Phase -> the function (cProfile's ``file:line(name)``, a regex) whose cumulative time it is."""
 
@@ -56,9 +60,16 @@ def main() -> None:
     ap.add_argument("--preset", choices=["paper", "interaction"], default="interaction")
     ap.add_argument("--worlds", type=int, default=10)
     ap.add_argument("--duration-s", type=float, default=3600.0)
+    ap.add_argument("--daa", action="store_true", help="DO-365B alerting of the UAS")
+    ap.add_argument("--uas", type=int, default=None, help="number of UAS (default: the preset's)")
     ap.add_argument("--profile", action="store_true")
     args = ap.parse_args()
-    cfg = parse_airspace_run(base_config(args.preset, args.duration_s), "bench")
+    data = base_config(args.preset, args.duration_s)
+    if args.daa:
+        data["daa"] = {"alerting": "DO_365B_no_SUM"}
+    if args.uas is not None:
+        data["traffic"] = {"uas": {"count": args.uas}}
+    cfg = parse_airspace_run(data, "bench")
     warm = parse_airspace_run({**cfg.model_dump(), "duration_s": 20.0}, "warm")
     simulate_airspace_batch(warm, list(range(2)))
     seeds = list(range(args.worlds))
@@ -71,8 +82,10 @@ def main() -> None:
         prof.disable()
     wall = time.perf_counter() - t0
     sim_s = args.worlds * args.duration_s
+    what = f"{args.preset} preset" + (" with DO-365" if args.daa else "")
+    what += f", {args.uas} UAS" if args.uas is not None else ""
     print(
-        f"{args.preset} preset, {args.worlds} worlds x {args.duration_s:g} s: wall {wall:.2f} s"
+        f"{what}, {args.worlds} worlds x {args.duration_s:g} s: wall {wall:.2f} s"
         f" ({sim_s / wall:.0f} sim-s per wall-s){' under cProfile' if prof else ''}"
     )
     if prof is not None:

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hasim.io import UserError
 from hasim.saa.alerting import (
@@ -23,6 +25,7 @@ from hasim.saa.alerting import (
     AlertingParams,
     alert_series,
     raw_alert_levels,
+    raw_levels,
 )
 from hasim.saa.daidalus_conf import load_daidalus_conf, parse_daidalus_conf
 from hasim.units import KT, NM
@@ -112,3 +115,46 @@ def test_early_alerting_time_holds_an_alert() -> None:
     v = np.array([[w, 0.0, 0.0]])
     assert int(raw_alert_levels(s, v, DO_365B_NO_SUM)[0]) == 2  # within 55 s, not 25 s
     assert int(raw_alert_levels(s, v, DO_365B_NO_SUM, np.array([3]))[0]) == 3  # early: 55 s
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    m_n=st.sampled_from([(1, 1), (2, 4), (3, 5), (2, 2)]),
+    persistence_s=st.sampled_from([0.0, 2.0, 4.0]),
+)
+def test_compiled_alert_step_is_the_reference(
+    seed: int, m_n: tuple[int, int], persistence_s: float
+) -> None:
+    """``AlertHysteresis.step_compiled`` against ``raw_levels`` + ``update`` + the
+    ownships' ``np.maximum.at``, bit for bit: random intervals (empty, NaN, either
+    side of the alerting and early times), pairs switching on and off, and instants
+    with repeats, steps back, gaps of exactly and beyond the hysteresis time."""
+    rng = np.random.default_rng(seed)
+    p = AlertingParams(m=m_n[0], n=m_n[1], persistence_time_s=persistence_s)
+    n_l, n_p, w_n, n_ac = len(p.alerter.levels), 40, 3, 6
+    w, i = rng.integers(0, w_n, n_p), rng.integers(0, n_ac, n_p)
+    ref, fast = AlertHysteresis(n_p, p), AlertHysteresis(n_p, p)
+    last_ref = last_fast = np.full(n_p, -1, np.int64)
+    t = 0.0
+    for _ in range(60):
+        t += float(rng.choice([1.0, 1.0, 1.0, 0.0, -1.0, 7.0, 2.5, 5.0]))
+        t_in = rng.choice([0.0, 10.0, 30.0, 50.0, 60.0, 80.0, np.nan], size=(n_l, n_p))
+        t_out = t_in + rng.choice([-5.0, 0.0, 5.0, 40.0], size=(n_l, n_p))
+        iv = np.stack([t_in, t_out], axis=1)  # (L, 2, P)
+        act = rng.random(n_p) < 0.85
+        own = rng.random((w_n, n_ac)) < 0.7
+        intervals = [(iv[k, 0], iv[k, 1]) for k in range(n_l)]
+        raw = np.where(act, raw_levels(intervals, p, last_ref), 0)
+        alert = np.where(act, ref.update(raw, t), 0)
+        per_ref = np.where(own, 0, -1).astype(np.int64)
+        np.maximum.at(per_ref, (w, i), np.where(act, alert, -1))
+        per_fast = np.where(own, 0, -1).astype(np.int64)
+        raw_f, alert_f = fast.step_compiled(iv, act, last_fast, t, w, i, per_fast)
+        assert np.array_equal(raw_f, raw) and np.array_equal(alert_f, alert)
+        assert np.array_equal(per_fast, per_ref)
+        for name in ("queue", "last_alert"):
+            assert np.array_equal(getattr(fast, name), getattr(ref, name))
+        for name in ("last_time", "init_time"):
+            assert np.array_equal(getattr(fast, name), getattr(ref, name), equal_nan=True)
+        last_ref, last_fast = alert, alert_f

@@ -33,7 +33,7 @@ from typing import Literal
 import numpy as np
 
 from hasim.geometry.wellclear import WellClearVolume, wcv_interval
-from hasim.types import FloatArray, IntArray
+from hasim.types import BoolArray, FloatArray, IntArray
 from hasim.units import FT, NM
 
 __all__ = [
@@ -47,6 +47,7 @@ __all__ = [
     "AlertingParams",
     "alert_series",
     "level_intervals",
+    "level_times",
     "raw_alert_levels",
     "raw_levels",
     "volume_row",
@@ -171,6 +172,14 @@ def volume_rows(alerter: Alerter) -> FloatArray:
     return out
 
 
+@functools.lru_cache(maxsize=16)
+def level_times(alerter: Alerter) -> FloatArray:
+    """(L, 2) each level's (alerting, early alerting) time, s (read-only; computed once)."""
+    out = np.array([(lv.alerting_time_s, lv.early_alerting_time_s) for lv in alerter.levels])
+    out.flags.writeable = False
+    return out
+
+
 def raw_levels(
     intervals: list[tuple[FloatArray, FloatArray]],
     params: AlertingParams,
@@ -241,6 +250,33 @@ class AlertHysteresis:
         self.last_time = np.full_like(self.last_time, t_s)
         out: IntArray = alert.copy()
         return out
+
+    def step_compiled(
+        self, intervals: FloatArray, act: BoolArray, last: IntArray, t_s: float,
+        w: IntArray, i: IntArray, per_ac: IntArray,
+    ) -> tuple[IntArray, IntArray]:  # fmt: skip
+        """One instant as one kernel (:func:`hasim.saa.alerting_kernel.alert_step`; the
+        same bits): the raw levels (:func:`raw_levels` of ``intervals`` (L, 2, P), 0
+        where not ``act``), :meth:`update` of them, and each ownship's most severe alert
+        (``per_ac`` (W, N) of the pairs' worlds ``w`` and ownships ``i``, raised in place).
+
+        Returns:
+            (raw, alert): (P,) each pair's raw level and alert (0 where not ``act``).
+        """
+        from hasim.kernels import as_contiguous, import_kernels
+
+        p = self.params
+        (iv,), (a,), (lst, ww, ii) = (
+            as_contiguous(np.float64, intervals),
+            as_contiguous(bool, act),
+            as_contiguous(np.int64, last, w, i),
+        )
+        raw, alert = import_kernels("hasim.saa.alerting_kernel").alert_step(
+            iv, level_times(p.alerter), a, lst, self.queue, self.last_time, self.init_time,
+            self.last_alert, float(t_s), p.m, float(p.hysteresis_time_s),
+            float(p.persistence_time_s), ww, ii, per_ac,
+        )  # fmt: skip
+        return raw, alert
 
 
 def alert_series(

@@ -45,6 +45,7 @@ from hasim.saa.alerting import (
     level_intervals,
     raw_levels,
     volume_row,
+    volume_rows,
 )
 from hasim.saa.bands import DO_365B_BANDS, BandsParams
 from hasim.saa.daa_bands import BandsLog
@@ -148,9 +149,12 @@ class DaaMonitor:
         """Relative position, velocity and the ownship's velocity per pair (frame of
         the module doc)."""
         w, i, j = self.w, self.i, self.j
-        s = state.pos[w, j] - state.pos[w, i]
-        v = state.vel[w, j] - state.vel[w, i]
-        vo = state.vel[w, i]
+        n = state.n_aircraft
+        pos, vel = state.pos.reshape(-1, 3), state.vel.reshape(-1, 3)
+        fi, fj = w * n + i, w * n + j  # flat rows: one take each (state.pos[w, j] is slower)
+        po, vo = pos.take(fi, axis=0), vel.take(fi, axis=0)
+        s = pos.take(fj, axis=0) - po
+        v = vel.take(fj, axis=0) - vo
         if self.params.projection != "daidalus" or self.player is None:
             return s, v, vo
         tracked = self.player.tr.tracked
@@ -168,17 +172,22 @@ class DaaMonitor:
         w, i, j = self.w, self.i, self.j
         act = state.active[w, i] & state.active[w, j]
         s, v, v_own = self._relative(state)
-        # once: the raw level and the table use them
-        intervals = level_intervals(s, v, p, self.compiled)
-        raw = np.where(act, raw_levels(intervals, p, self.last), 0)
-        alert = np.where(act, self.hyst.update(raw, state.t), 0)
+        per_ac = np.where(self.own & state.active, 0, -1).astype(np.int64)
+        if self.compiled:
+            (sc, vc), k = as_contiguous(np.float64, s, v), import_kernels(_WCV)
+            out = k.wcv_intervals(sc, vc, volume_rows(p.alerter), float(p.lookahead_s))
+            # once: the raw level and the table use them
+            intervals = [(out[lv, 0], out[lv, 1]) for lv in range(out.shape[0])]
+            raw, alert = self.hyst.step_compiled(out, act, self.last, state.t, w, i, per_ac)
+        else:
+            intervals = level_intervals(s, v, p)
+            raw = np.where(act, raw_levels(intervals, p, self.last), 0)
+            alert = np.where(act, self.hyst.update(raw, state.t), 0)
+            np.maximum.at(per_ac, (w, i), np.where(act, alert, -1))
         if self.bands is not None:
             self.bands.update(state.t, w, i, s, v, v_own, act, self.own & state.active, self.last)
         self.last = alert
-        per_ac = np.where(self.own & state.active, 0, -1).astype(np.int64)
-        np.maximum.at(per_ac, (w, i), np.where(act, alert, -1))
         if self.compiled:
-            (sc, vc), k = as_contiguous(np.float64, s, v), import_kernels(_WCV)
             lowc_pair = act & k.wcv_now(sc, vc, self._dwc_row)
         else:
             lowc_pair = act & wcv(s, v, self._dwc)
