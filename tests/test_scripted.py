@@ -175,3 +175,20 @@ def test_figures(scripted: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
     assert text == (tmp_path / "docs" / "results.md").read_text()
     md = scripted_markdown(doc, {})
     assert md.count("| 1 |") == len(CASES) and md.count("| 2 |") == len(CASES)
+
+
+def test_plan_figures_show_every_level_flown(scripted: tuple[Path, dict[str, Any]]) -> None:
+    """A level flown for a decision period or two shows on the plan figure (a square at
+    each change of level, the track coloured by level): level-2 green appears where the
+    dynamic pilot switched and nowhere in the cases that never fly level 2."""
+    out, doc = scripted
+
+    def green_pixels(case: str) -> int:
+        img = imread(out / f"s1_{case}_plan.png")[..., :3]
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]
+        return int(np.sum((r < 0.2) & (g > 0.35) & (g < 0.65) & (b < 0.2)))
+
+    for case, entry in doc["scenarios"]["s1"]["cases"].items():
+        flew_2 = 2 in entry["levels_flown"]["A"] + entry["levels_flown"]["B"]
+        legend_only = green_pixels("L1vL0")  # the legend's level-2 square
+        assert (green_pixels(case) > legend_only) == flew_2, case

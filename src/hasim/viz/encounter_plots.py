@@ -5,9 +5,10 @@
   the paper's Fig. 5), the LoS in regular encounters above it in the pairing's colour;
   the bar's total carries the Wilson 95% interval of the LoS rate (DESIGN 7).
 * :func:`trajectory_figure`: the horizontal projection of a scripted run (paper
-  Figs. 6-9, 12-15): a 5 nm grid, start circles, destination stars, grey tracks and a
-  square at each aircraft's position every ``marker_every_s``, coloured by the level the
-  pilot flew at that instant (level 0 black, 1 red, 2 green, as the paper).
+  Figs. 6-9, 12-15): a 5 nm grid, start circles, destination stars, and each track
+  coloured by the level the pilot flew (level 0 black, 1 red, 2 green, as the paper),
+  with a square at the aircraft's position every ``marker_every_s`` and at every change
+  of level (a level flown for one decision period shows).
 * :func:`distance_figure`: horizontal or vertical distance versus time of the cases
   of one scenario on one axes, with the separation minimum drawn (paper Figs. 10-11,
   16-17).
@@ -26,6 +27,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from hasim.io.atomic import atomic_write_bytes
@@ -161,7 +163,8 @@ def trajectory_figure(
         labels: (N,) legend label of each aircraft (e.g. ``"A: level-1"``).
         dest_nm: (N, 2) destinations, nm.
         title: axes title.
-        marker_every_s: spacing of the level squares along the tracks, s.
+        marker_every_s: spacing of the level squares along the tracks, s (a square is
+            also drawn at every change of level).
         grid_nm: grid spacing, nm (paper: 5 nm).
     """
     fig = Figure(figsize=PLAN_SIZE_IN, dpi=DPI)
@@ -171,12 +174,18 @@ def trajectory_figure(
         step = 1
     for i, name in enumerate(labels):
         on = active[:, i]
-        ax.plot(x_nm[on, i], y_nm[on, i], color="grey", linewidth=1.2, zorder=1)
+        rows = np.nonzero(on)[0]
+        # the track, each segment in the colour of the level flown at its start
+        xy = np.stack([x_nm[rows, i], y_nm[rows, i]], axis=-1)
+        seg_colours = [LEVEL_COLOURS.get(int(v), "grey") for v in level[rows[:-1], i]]
+        ax.add_collection(
+            LineCollection(list(np.stack([xy[:-1], xy[1:]], axis=1)), colors=seg_colours,
+                           linewidths=1.4 if i == 0 else 1.0, alpha=0.6, zorder=1)
+        )  # fmt: skip
         ax.plot(x_nm[0, i], y_nm[0, i], "o", mfc="none", mec="black", ms=9, zorder=3)
         ax.plot(dest_nm[i, 0], dest_nm[i, 1], "*", color="black", ms=12, zorder=3)
-        idx = np.nonzero(on)[0][::step]
-        last = np.nonzero(on)[0][-1:]
-        idx = np.union1d(idx, last)
+        changes = rows[1:][np.diff(level[rows, i]) != 0]  # a square at every change of level
+        idx = np.union1d(np.union1d(rows[::step], rows[-1:]), changes)
         colours = [LEVEL_COLOURS.get(int(v), "grey") for v in level[idx, i]]
         size = 30.0 if i == 0 else 12.0  # later aircraft smaller, so overlapping tracks show
         ax.scatter(x_nm[idx, i], y_nm[idx, i], marker="s", s=size, c=colours, zorder=4 + i)

@@ -361,7 +361,8 @@ def run_scripted(
             names = [f"A: {case.a[0]}", f"B: {case.b[0]}"]
             fig = trajectory_figure(
                 tr["t"], m_to_nm(tr["x_m"]), m_to_nm(tr["y_m"]), tr["level"], tr["active"],
-                names, dest, f"Scenario {sc.key[1:]}: {case.label} (squares every 20 s)",
+                names, dest, f"Scenario {sc.key[1:]}: {case.label} (squares every 20 s "
+                "and at each change of level)",
             )  # fmt: skip
             save_png(fig, out / f"{sc.key}_{case.key}_plan.png")
             done += 1
