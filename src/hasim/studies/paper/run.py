@@ -435,6 +435,7 @@ def run_paper(
             runs); a stage's own user errors.
     """
     from hasim.studies.airspace.run import trained_pilots_available
+    from hasim.studies.paper.warmup import start_warmup, stop_warmup, warmup_configs
 
     root = Path(out)
     check_paper_dir(root)
@@ -452,14 +453,22 @@ def run_paper(
     }
     _write_manifest(root, manifest)
     t_all = time.perf_counter()
-    for k, name in enumerate(STAGES):
-        progress.stage(name, k + 1, len(STAGES))
-        t0 = time.perf_counter()
-        info = _STAGE_FUNCS[name](plan, root / name, progress)
-        wall = time.perf_counter() - t0
-        manifest["stages"][name] = {"dir": name, "wall_s": round(wall, 3), **info}
-        _write_manifest(root, manifest)
-        progress.finished(name, wall, describe_stage(name, info))
+    workers = plan.n_jobs or os.cpu_count() or 1
+    # numba compiles the later stages' kernels on an idle core (hasim.studies.paper.warmup)
+    warm = None
+    if not plan.quick and workers > 1:
+        warm = start_warmup(warmup_configs(plan.airspace, plan.resolvers))
+    try:
+        for k, name in enumerate(STAGES):
+            progress.stage(name, k + 1, len(STAGES))
+            t0 = time.perf_counter()
+            info = _STAGE_FUNCS[name](plan, root / name, progress)
+            wall = time.perf_counter() - t0
+            manifest["stages"][name] = {"dir": name, "wall_s": round(wall, 3), **info}
+            _write_manifest(root, manifest)
+            progress.finished(name, wall, describe_stage(name, info))
+    finally:
+        stop_warmup(warm)
     manifest["total_wall_s"] = round(time.perf_counter() - t_all, 3)
     _write_manifest(root, manifest)
     report, missing = write_report(root, manifest)
