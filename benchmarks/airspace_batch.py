@@ -19,11 +19,9 @@ prints the cumulative time of the decision, the SAA, the dynamics and the metric
 from __future__ import annotations
 
 import argparse
-import cProfile
-import time
 from typing import Any
 
-from common import print_phases
+from common import print_phases, profiled_call
 from hasim.studies.airspace.batch import simulate_airspace_batch
 from hasim.studies.airspace.run import parse_airspace_run
 
@@ -73,14 +71,7 @@ def main() -> None:
     warm = parse_airspace_run({**cfg.model_dump(), "duration_s": 20.0}, "warm")
     simulate_airspace_batch(warm, list(range(2)))
     seeds = list(range(args.worlds))
-    prof = cProfile.Profile() if args.profile else None
-    t0 = time.perf_counter()
-    if prof is not None:
-        prof.enable()
-    simulate_airspace_batch(cfg, seeds)
-    if prof is not None:
-        prof.disable()
-    wall = time.perf_counter() - t0
+    _, wall, prof = profiled_call(lambda: simulate_airspace_batch(cfg, seeds), args.profile)
     sim_s = args.worlds * args.duration_s
     what = f"{args.preset} preset" + (" with DO-365" if args.daa else "")
     what += f", {args.uas} UAS" if args.uas is not None else ""

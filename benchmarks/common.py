@@ -24,14 +24,16 @@ import statistics
 import subprocess
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from hasim.types import FloatArray
+
+T = TypeVar("T")
 
 __all__ = [
     "BOX_LAT0_DEG",
@@ -45,6 +47,7 @@ __all__ = [
     "generate_traffic",
     "median",
     "print_phases",
+    "profiled_call",
     "read_traffic_csv",
     "run_bluesky",
     "write_traffic_csv",
@@ -228,6 +231,21 @@ def run_bluesky(
     # simspan / wall carry more digits than the printed one-decimal rate.
     rate = float(fields["simspan"].rstrip("s")) / float(fields["wall"].rstrip("s"))
     return BlueSkyRun(True, rate, fields, wall)
+
+
+def profiled_call(call: Callable[[], T], profile: bool) -> tuple[T, float, cProfile.Profile | None]:
+    """``call()``, its wall time (s, ``time.perf_counter``) and, with ``profile``, the
+    cProfile of it (for :func:`print_phases`)."""
+    prof = cProfile.Profile() if profile else None
+    t0 = time.perf_counter()
+    if prof is not None:
+        prof.enable()
+    try:
+        out = call()
+    finally:
+        if prof is not None:
+            prof.disable()
+    return out, time.perf_counter() - t0, prof
 
 
 def print_phases(prof: cProfile.Profile, wall_s: float, phases: dict[str, str]) -> None:

@@ -5,8 +5,9 @@ its traffic (every manned aircraft level-0, nobody resolving;
 :func:`hasim.studies.airspace.interaction.encounter_tracker`). This flies the
 reference of W seeds of the interaction preset (30 UAS) as one batch, without the
 memo, after a short warm-up that loads the kernels, and prints the wall time;
-``--profile`` prints the cumulative time of the flight, the scan and the reference
-tracks under cProfile.
+``--profile`` prints the cumulative time of the flight, the scan, the reference
+tracks and their simplification, and the run's metrics (none since the reference runs
+keep none) under cProfile.
 
 ::
 
@@ -16,11 +17,9 @@ tracks under cProfile.
 from __future__ import annotations
 
 import argparse
-import cProfile
-import time
 
 from airspace_batch import base_config
-from common import print_phases
+from common import print_phases, profiled_call
 from hasim.scenarios.build import build_batch
 from hasim.studies.airspace.interaction import encounter_tracker
 from hasim.studies.airspace.run import expand, parse_airspace_run
@@ -29,6 +28,8 @@ PHASES: dict[str, str] = {
     "flight (scan incl.)": "stepper.py:.*\\(step\\)",
     "scan": "reference.py:.*\\(record\\)",
     "tracks": "reference.py:.*\\(world_reference\\)",
+    "simplification": "reference.py:.*\\(simplify\\)",
+    "metrics": "metrics.py:.*\\(update\\)",
 }
 """Phase -> the function (cProfile's ``file:line(name)``, a regex) whose cumulative time it is."""
 
@@ -47,16 +48,12 @@ def main() -> None:
     warm = [60.0] * len(seeds)
     encounter_tracker(built.state, built.plan, built.params, horizon, warm, None, None)
     durations = [args.duration_s] * len(seeds)
-    prof = cProfile.Profile() if args.profile else None
-    t0 = time.perf_counter()
-    if prof is not None:
-        prof.enable()
-    tracker = encounter_tracker(
-        built.state, built.plan, built.params, horizon, durations, None, None
+    tracker, wall, prof = profiled_call(
+        lambda: encounter_tracker(
+            built.state, built.plan, built.params, horizon, durations, None, None
+        ),
+        args.profile,
     )
-    if prof is not None:
-        prof.disable()
-    wall = time.perf_counter() - t0
     n_enc = sum(len(tracker.world(w, ids)) for w, ids in enumerate(built.world_ids))
     print(
         f"reference of {args.worlds} worlds x {args.duration_s:g} s (interaction preset): "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -154,8 +155,6 @@ def test_flying_without_metrics_gives_the_same_motion(kernels: str) -> None:
     """fly_worlds (the reference runs) records the states simulate_worlds records, every
     instant and bit for bit, with worlds of their own durations; no LoS is reported and
     a stepper without metrics has no result."""
-    import dataclasses
-
     cfgs = [_head_on(0, d) for d in (30.0, 90.0, 60.0)]
     built = build_batch(cfgs, own_durations=True)
     params = dataclasses.replace(built.params, kernels=kernels)

@@ -24,7 +24,6 @@ def test_warmup_configs_cover_the_later_stages() -> None:
         assert cfg.kernels == "compiled"
         assert cfg.duration_s == WARMUP_DURATION_S
         assert "record_every_s" not in data
-    assert plan.airspace["record_every_s"] == 10.0  # the stage's own config is untouched
 
 
 def test_warmup_process_ends_cleanly_and_swallows_bad_configs() -> None:

@@ -188,7 +188,7 @@ def test_plan_figures_show_every_level_flown(scripted: tuple[Path, dict[str, Any
         r, g, b = img[..., 0], img[..., 1], img[..., 2]
         return int(np.sum((r < 0.2) & (g > 0.35) & (g < 0.65) & (b < 0.2)))
 
+    legend_only = green_pixels("L1vL0")  # levels 1 and 0: the legend's level-2 square only
     for case, entry in doc["scenarios"]["s1"]["cases"].items():
         flew_2 = 2 in entry["levels_flown"]["A"] + entry["levels_flown"]["B"]
-        legend_only = green_pixels("L1vL0")  # the legend's level-2 square
         assert (green_pixels(case) > legend_only) == flew_2, case

@@ -46,6 +46,7 @@ __all__ = [
     "Alerter",
     "AlertingParams",
     "alert_series",
+    "level_interval_array",
     "level_intervals",
     "level_times",
     "raw_alert_levels",
@@ -149,14 +150,22 @@ def level_intervals(
     same bits).
     """
     if compiled:
-        from hasim.kernels import as_contiguous, import_kernels
-
-        s, v = as_contiguous(np.float64, s, v)
-        out = import_kernels("hasim.geometry.wellclear_kernel").wcv_intervals(
-            s, v, volume_rows(params.alerter), float(params.lookahead_s)
-        )
+        out = level_interval_array(s, v, params)
         return [(out[k, 0], out[k, 1]) for k in range(out.shape[0])]
     return [wcv_interval(s, v, lvl.volume, params.lookahead_s) for lvl in params.alerter.levels]
+
+
+def level_interval_array(s: FloatArray, v: FloatArray, params: AlertingParams) -> FloatArray:
+    """:func:`level_intervals` by the kernel as one (L, 2, P) array of (t_in, t_out)
+    (:func:`hasim.geometry.wellclear_kernel.wcv_intervals`; the layout
+    :meth:`AlertHysteresis.step_compiled` takes)."""
+    from hasim.kernels import as_contiguous, import_kernels
+
+    s, v = as_contiguous(np.float64, s, v)
+    out: FloatArray = import_kernels("hasim.geometry.wellclear_kernel").wcv_intervals(
+        s, v, volume_rows(params.alerter), float(params.lookahead_s)
+    )
+    return out
 
 
 def volume_row(vol: WellClearVolume) -> tuple[float, float, float, float]:

@@ -4,8 +4,9 @@
 levels' intervals, then :meth:`hasim.saa.alerting.AlertHysteresis.update` (M of N,
 hysteresis, persistence), then each ownship's most severe alert (the ``np.maximum.at``
 of :meth:`hasim.saa.daa.DaaMonitor.update`). Integers and comparisons only (the times
-are compared, never combined except ``t - last``, as the reference does), so it gives
-the reference's bits; ``tests/test_alerting.py`` checks them on random sequences.
+are compared, and subtracted only in the reference's ``t - last_time`` and
+``t - init_time``), so it gives the reference's bits; ``tests/test_alerting.py`` checks
+them on random sequences.
 Imported only through :func:`hasim.kernels.import_kernels`.
 """
 

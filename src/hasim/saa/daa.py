@@ -42,10 +42,10 @@ from hasim.saa.alerting import (
     DWC_PHASE_II,
     AlertHysteresis,
     AlertingParams,
+    level_interval_array,
     level_intervals,
     raw_levels,
     volume_row,
-    volume_rows,
 )
 from hasim.saa.bands import DO_365B_BANDS, BandsParams
 from hasim.saa.daa_bands import BandsLog
@@ -129,6 +129,8 @@ class DaaMonitor:
         w, i = np.repeat(ww, n), np.repeat(ii, n)
         keep = (i != jj) & real[w, jj]
         self.w, self.i, self.j = w[keep], i[keep], jj[keep]
+        # the pairs' rows of the flattened (W * N, 3) state arrays (one take each)
+        self._rows_i, self._rows_j = self.w * n + self.i, self.w * n + self.j
         self.own = own
         self.hyst = AlertHysteresis(self.w.size, params.alerting)
         self.last: IntArray = np.full(self.w.size, -1, np.int64)
@@ -149,9 +151,8 @@ class DaaMonitor:
         """Relative position, velocity and the ownship's velocity per pair (frame of
         the module doc)."""
         w, i, j = self.w, self.i, self.j
-        n = state.n_aircraft
         pos, vel = state.pos.reshape(-1, 3), state.vel.reshape(-1, 3)
-        fi, fj = w * n + i, w * n + j  # flat rows: one take each (state.pos[w, j] is slower)
+        fi, fj = self._rows_i, self._rows_j  # faster than state.pos[w, j]
         po, vo = pos.take(fi, axis=0), vel.take(fi, axis=0)
         s = pos.take(fj, axis=0) - po
         v = vel.take(fj, axis=0) - vo
@@ -173,24 +174,22 @@ class DaaMonitor:
         act = state.active[w, i] & state.active[w, j]
         s, v, v_own = self._relative(state)
         per_ac = np.where(self.own & state.active, 0, -1).astype(np.int64)
+        # the intervals once: the raw level and the table use them
         if self.compiled:
-            (sc, vc), k = as_contiguous(np.float64, s, v), import_kernels(_WCV)
-            out = k.wcv_intervals(sc, vc, volume_rows(p.alerter), float(p.lookahead_s))
-            # once: the raw level and the table use them
+            out = level_interval_array(s, v, p)
             intervals = [(out[lv, 0], out[lv, 1]) for lv in range(out.shape[0])]
             raw, alert = self.hyst.step_compiled(out, act, self.last, state.t, w, i, per_ac)
+            sc, vc = as_contiguous(np.float64, s, v)
+            lowc_pair = act & import_kernels(_WCV).wcv_now(sc, vc, self._dwc_row)
         else:
             intervals = level_intervals(s, v, p)
             raw = np.where(act, raw_levels(intervals, p, self.last), 0)
             alert = np.where(act, self.hyst.update(raw, state.t), 0)
             np.maximum.at(per_ac, (w, i), np.where(act, alert, -1))
+            lowc_pair = act & wcv(s, v, self._dwc)
         if self.bands is not None:
             self.bands.update(state.t, w, i, s, v, v_own, act, self.own & state.active, self.last)
         self.last = alert
-        if self.compiled:
-            lowc_pair = act & k.wcv_now(sc, vc, self._dwc_row)
-        else:
-            lowc_pair = act & wcv(s, v, self._dwc)
         lowc = np.zeros(state.active.shape, bool)
         lowc[w[lowc_pair], i[lowc_pair]] = True
         if lowc_pair.any():
