@@ -272,3 +272,6 @@ def test_compiled_candidates_equal_the_reference_on_crowded_and_odd_traffic() ->
     act[1] = False
     act[2, 1:] = False
     assert _same_candidates(np.zeros((3, 4, 3)), np.zeros((3, 4, 3)), act, 1.0, 1.0, 5.0) == 6
+    # 300 boxes on one point: 44850 pairs, past the sweep's first buffer (8 x 300)
+    pile = np.zeros((1, 300, 3))
+    assert _same_candidates(pile, pile, np.ones((1, 300), bool), 1.0, 1.0, 5.0) == 44850

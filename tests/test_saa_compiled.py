@@ -290,15 +290,14 @@ def test_envelope_grid_choice_agrees_with_the_reference() -> None:
         c_n = clip_to_envelope(v, env)
         b_n, _, _ = _conflict(r_s, to_sphere_space(c_n, k), v_s, radius, la)
         assert c_k.tobytes() == c_n.tobytes() and np.array_equal(b_k, b_n)
-    from hasim.saa.compiled import grid_candidates
-    from hasim.saa.envelope import _headings
+    from hasim.saa.envelope import _pick
 
-    heads = _headings(np.deg2rad(5.0))
-    for n_speeds in (1, 3):  # the candidates themselves, real and sphere space
-        ref_c = _grid(env, clip, np.deg2rad(5.0), n_speeds)
-        got_c, got_s = grid_candidates(clip, env, np.sin(heads), np.cos(heads), n_speeds, k)
-        assert ref_c.tobytes() == got_c.tobytes()
-        assert to_sphere_space(ref_c, k).tobytes() == got_s.tobytes()
+    rows = np.arange(m)  # every row's grid choice, free and fallback, both grids
+    for n_speeds in (1, 3):
+        args = (rows, v_ideal, clip, r_s, v_s, k, radius, la, env, np.deg2rad(5.0), n_speeds)
+        ref_p, got_p = _pick(*args), _pick(*args, compiled=True)
+        assert ref_p.tobytes() == got_p.tobytes()
+        assert len(np.unique(ref_p, axis=0)) > m / 2  # the rows chose different commands
 
 
 def test_cli_run_without_numba_exits_2_with_one_line(

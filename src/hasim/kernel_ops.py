@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numba
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
+
 __all__ = ["fclip", "fmax", "fmin"]
 
 

@@ -15,6 +15,7 @@ import math
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.kernel_ops import fclip, fmax
 from hasim.types import BoolArray, FloatArray, Int8Array
 

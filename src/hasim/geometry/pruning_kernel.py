@@ -15,6 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.geometry.pruning import _MAG_SLACK, _REL_SLACK
 from hasim.kernel_ops import fmax, fmin
 from hasim.types import BoolArray, FloatArray, IntArray
@@ -22,11 +23,12 @@ from hasim.types import BoolArray, FloatArray, IntArray
 __all__ = [
     "box_overlaps",
     "candidate_pairs",
-    "emit",
-    "pair_buffer",
+    "pair_slots",
+    "room",
     "sorted_pairs",
     "sweep_axis",
     "sweep_order",
+    "sweep_overlaps",
 ]
 
 
@@ -92,35 +94,62 @@ def _boxes(
 
 
 @numba.njit(cache=True, nogil=True)
-def _overlaps_into(sb: FloatArray, order: IntArray, m: int, out: IntArray) -> int:
-    """Write the overlapping pairs of :func:`box_overlaps` into ``out`` (3, cap) as
-    (0, a, b); their count, or -1 when ``out`` is full."""
+def pair_slots(m: int) -> tuple[IntArray, IntArray]:
+    """Two empty buffers for the pair positions of a sweep over m aircraft."""
+    cap = max(1024, 8 * m)
+    return np.empty(cap, np.int64), np.empty(cap, np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def room(out_s: IntArray, out_u: IntArray, k: int, need: int) -> tuple[IntArray, IntArray]:
+    """The two buffers (their first ``k`` slots kept), grown if they have fewer than
+    ``need`` slots after those (to twice their size, or more if ``need`` asks)."""
+    cap = out_s.size
+    if cap - k >= need:
+        return out_s, out_u
+    cap = max(2 * cap, k + need)
+    a, b = np.empty(cap, np.int64), np.empty(cap, np.int64)
+    a[:k], b[:k] = out_s[:k], out_u[:k]
+    return a, b
+
+
+@numba.njit(cache=True, nogil=True)
+def sweep_overlaps(sb: FloatArray, m: int) -> tuple[IntArray, IntArray, int]:
+    """The sweep positions (s, u), s < u, of the overlapping boxes among the m sorted
+    boxes ``sb`` of :func:`sweep_order`, in (s, u) order: ``(s, u, count)``.
+
+    Every candidate within the sweep axis' reach is written and the count advanced by
+    the other two axes' test (no branch on it: the loop then runs about four times
+    faster than one that branches on each of the ~10% of candidates that overlap).
+    Before each row the buffers are grown, if needed, to hold every box after it.
+    """
+    out_s, out_u = pair_slots(m)
     k = 0
     for s in range(m):
+        out_s, out_u = room(out_s, out_u, k, m - s)
         top, l1, l2, h1, h2 = sb[s, 3], sb[s, 1], sb[s, 2], sb[s, 4], sb[s, 5]
         for u in range(s + 1, m):
             if sb[u, 0] > top:
                 break
-            if l1 <= sb[u, 4] and sb[u, 1] <= h1 and l2 <= sb[u, 5] and sb[u, 2] <= h2:
-                k = emit(out, k, 0, order[s], order[u])
-                if k < 0:
-                    return -1
-    return k
+            out_s[k], out_u[k] = s, u
+            k += (l1 <= sb[u, 4]) & (sb[u, 1] <= h1) & (l2 <= sb[u, 5]) & (sb[u, 2] <= h2)
+    return out_s, out_u, k
 
 
 @numba.njit(cache=True, nogil=True)
 def box_overlaps(lo: FloatArray, hi: FloatArray, m: int) -> tuple[IntArray, IntArray]:
     """The pairs (a, b), a < b, of the first m boxes (rows of ``lo``, ``hi``) whose closed
     intervals overlap on all three axes: a sort-and-sweep along the most selective axis
-    (:func:`sweep_order`), the other two tested. Shared by the candidate pairs here and
-    the SAA scan (:func:`hasim.saa.scan_kernel.scan`)."""
+    (:func:`sweep_order`), the other two tested (:func:`sweep_overlaps`), in the sweep's
+    order. Shared by the candidate pairs here and the SAA scan
+    (:func:`hasim.saa.scan_kernel.scan`)."""
     order, sb = sweep_order(lo, hi, m)
-    out = pair_buffer(m, 0)
-    k = _overlaps_into(sb, order, m, out)
-    while k < 0:
-        out = pair_buffer(m, out.shape[1])
-        k = _overlaps_into(sb, order, m, out)
-    return out[1, :k], out[2, :k]
+    ss, uu, k = sweep_overlaps(sb, m)
+    a, b = np.empty(k, np.int64), np.empty(k, np.int64)
+    for q in range(k):
+        x, y = order[ss[q]], order[uu[q]]
+        a[q], b[q] = min(x, y), max(x, y)
+    return a, b
 
 
 @numba.njit(cache=True, nogil=True)
@@ -153,23 +182,6 @@ def candidate_pairs(
         out[2, k : k + i.size] = j
         k += i.size
     return sorted_pairs(out, k, n)
-
-
-@numba.njit(cache=True, nogil=True)
-def pair_buffer(n_slots: int, full: int) -> IntArray:
-    """Room for the pairs of a sweep over ``n_slots`` aircraft slots: first
-    ``max(1024, 8 n_slots)`` columns, then four times the ``full`` one."""
-    return np.empty((3, 4 * full if full else max(1024, 8 * n_slots)), np.int64)
-
-
-@numba.njit(cache=True, nogil=True)
-def emit(out: IntArray, k: int, w: int, a: int, b: int) -> int:
-    """Write the pair (w, min(a, b), max(a, b)) at column ``k`` of ``out`` (3, cap):
-    the next column, or -1 when ``out`` is full."""
-    if k == out.shape[1]:
-        return -1
-    out[0, k], out[1, k], out[2, k] = w, min(a, b), max(a, b)
-    return k + 1
 
 
 @numba.njit(cache=True, nogil=True)

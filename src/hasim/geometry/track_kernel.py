@@ -14,6 +14,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.kernel_ops import fclip
 from hasim.types import BoolArray, FloatArray
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.geometry.wellclear import _STILL_MPS
 from hasim.kernel_ops import fmax, fmin
 from hasim.types import BoolArray, FloatArray

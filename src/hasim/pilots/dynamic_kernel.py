@@ -15,6 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.dynamics.state import MANNED
 from hasim.pilots.actions import STRAIGHT
 

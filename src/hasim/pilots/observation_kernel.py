@@ -19,6 +19,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.geometry.cpa import V_EPS
 from hasim.geometry.cylinder import T_BIG
 from hasim.geometry.pruning_kernel import candidate_pairs

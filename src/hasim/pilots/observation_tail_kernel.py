@@ -25,6 +25,7 @@ import math
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.geometry.cylinder import T_BIG
 from hasim.pilots.actions import STRAIGHT
 from hasim.types import FloatArray

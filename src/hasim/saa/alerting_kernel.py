@@ -15,6 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["alert_step"]

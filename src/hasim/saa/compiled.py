@@ -9,8 +9,9 @@ and update the latch (step 3). The resolution (step 4) runs on the few chosen ro
 through :func:`hasim.saa.detection.resolve_chosen`, which calls a resolver's own
 kernels (``resolve_compiled``: :mod:`hasim.saa.fasano_kernel`,
 :mod:`hasim.saa.mujumdar_kernel`, :mod:`hasim.saa.mvp_kernel`) and the envelope's:
-:func:`clip_check` (clip and conflict check), :func:`grid_candidates` and
-:func:`pick_grid` (one loop over rows x candidates instead of (m, C) arrays).
+:func:`clip_check` (clip and conflict check) and :func:`grid_pick` (one loop over
+rows x candidates that makes and judges each candidate in turn, instead of (m, C)
+arrays: at N = 20000 these were about 500 MB a step).
 
 Pairs are found by sweep-and-prune over the swept boxes of the look-ahead segments
 in sphere space (z scaled by ``R_h / R_v``, DESIGN 4), each box inflated by ``R/2``
@@ -51,7 +52,7 @@ from hasim.types import BoolArray, FloatArray, IntArray
 if TYPE_CHECKING:
     from hasim.saa.envelope import Envelope
 
-__all__ = ["clip_check", "grid_candidates", "pick_grid", "scan_conflicts"]
+__all__ = ["clip_check", "grid_pick", "scan_conflicts"]
 
 _KERNELS = "hasim.saa.scan_kernel"
 """The module of the kernels (imported by :func:`hasim.kernels.import_kernels`)."""
@@ -97,35 +98,45 @@ def scan_conflicts(
     return out
 
 
-def pick_grid(
-    cand: FloatArray,
-    cand_s: FloatArray,
+def grid_pick(
+    v_clip: FloatArray,
+    env: Envelope,
+    sin_h: FloatArray,
+    cos_h: FloatArray,
+    n_speeds: int,
+    z_scale: float,
     v_ideal: FloatArray,
     r_s: FloatArray,
     v_int_s: FloatArray,
     radius: float,
     lookahead_s: float,
-) -> IntArray:
-    """The envelope's grid choice per row (:func:`hasim.saa.envelope.feasible_command`,
-    steps 3-4), compiled: the index into the C candidates of each of the m rows, that
-    of the conflict-free candidate nearest to ``v_ideal`` (first on ties), or when none
-    is free, of the largest miss distance over [0, T] (inside the zone: the earliest
-    exit), first on ties, as the reference's argmin / argmax.
+) -> FloatArray:
+    """The envelope's grid command per row (:func:`hasim.saa.envelope.feasible_command`,
+    steps 3-4), compiled: among the candidates of :func:`hasim.saa.envelope._grid`
+    (same order and arithmetic), the conflict-free one nearest to ``v_ideal`` (first on
+    ties), or when none is free, the one of largest miss distance over [0, T] (inside
+    the zone: the earliest exit), first on ties, as the reference's argmin / argmax.
 
     Args:
-        cand: (m, C, 3) candidate commands, m/s, real space; ``cand_s`` the same in
-            sphere space.
+        v_clip: (m, 3) the clipped commands, m/s, real space; ``env`` their envelope.
+        sin_h, cos_h: the grid headings' sines and cosines (numpy's).
+        n_speeds: 3 (lowest, clipped, highest speed) or 1 (fixed-speed rows).
+        z_scale: ``R_h / R_v``.
         v_ideal: (m, 3) the resolver's commands, m/s, real space.
         r_s, v_int_s: (m, 3) relative position (m) and intruder velocity (m/s) in
             sphere space.
         radius: hold radius in sphere space, m. lookahead_s: look-ahead T, s.
 
+    Returns:
+        (m, 3) the chosen commands, m/s, real space.
+
     Raises:
         hasim.kernels.NumbaMissingError: numba is not installed.
     """
-    out: IntArray = import_kernels(_KERNELS).pick(
-        *_as(np.float64, cand, cand_s, v_ideal, r_s, v_int_s), float(radius), float(lookahead_s)
-    )
+    out: FloatArray = import_kernels(_KERNELS).grid_pick(
+        *_as(np.float64, v_clip, _bounds(env), sin_h, cos_h), int(n_speeds), float(z_scale),
+        *_as(np.float64, v_ideal, r_s, v_int_s), float(radius), float(lookahead_s),
+    )  # fmt: skip
     return out
 
 
@@ -149,27 +160,6 @@ def clip_check(
         *_as(np.float64, v_ideal, _bounds(env), r_s, v_int_s), float(z_scale), float(radius),
         float(lookahead_s),
     )  # fmt: skip
-    return out
-
-
-def grid_candidates(
-    v_clip: FloatArray,
-    env: Envelope,
-    sin_h: FloatArray,
-    cos_h: FloatArray,
-    n_speeds: int,
-    z_scale: float,
-) -> tuple[FloatArray, FloatArray]:
-    """The envelope grid's candidates (:func:`hasim.saa.envelope._grid`), compiled: (m, C,
-    3) in real space and in sphere space, for rows with clipped commands ``v_clip`` (m, 3)
-    and their envelope; ``sin_h``, ``cos_h`` the headings' sines and cosines.
-
-    Raises:
-        hasim.kernels.NumbaMissingError: numba is not installed.
-    """
-    out: tuple[FloatArray, FloatArray] = import_kernels(_KERNELS).grid(
-        *_as(np.float64, v_clip, _bounds(env), sin_h, cos_h), int(n_speeds), float(z_scale)
-    )
     return out
 
 

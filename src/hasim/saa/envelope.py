@@ -140,15 +140,14 @@ def _pick(
     compiled: bool = False,
 ) -> FloatArray:
     """The grid command chosen for ``rows`` (module docstring, steps 3-4)."""
-    if compiled:  # the same candidates and choice by two compiled loops
-        from hasim.saa.compiled import grid_candidates, pick_grid
+    if compiled:  # the same candidates and choice, one compiled loop
+        from hasim.saa.compiled import grid_pick
 
         heads = _headings(heading_step_rad)
-        cand, cand_s = grid_candidates(
-            v_clip[rows], env.take(rows), np.sin(heads), np.cos(heads), n_speeds, z_scale
-        )
-        k = pick_grid(cand, cand_s, v_ideal[rows], r_s[rows], v_int_s[rows], radius, lookahead_s)
-        chosen: FloatArray = cand[np.arange(rows.size), k]
+        chosen: FloatArray = grid_pick(
+            v_clip[rows], env.take(rows), np.sin(heads), np.cos(heads), n_speeds, z_scale,
+            v_ideal[rows], r_s[rows], v_int_s[rows], radius, lookahead_s,
+        )  # fmt: skip
         return chosen
     cand = _grid(env.take(rows), v_clip[rows], heading_step_rad, n_speeds)  # (m, C, 3)
     conf, d_min, t_out = _conflict(
@@ -193,7 +192,7 @@ def feasible_command(
         heading_step_rad: heading spacing of the fallback grid, rad.
         compiled: clip and check (steps 1-2) and choose among the grid with the
             compiled loops of :func:`hasim.saa.compiled.clip_check` and
-            :func:`hasim.saa.compiled.pick_grid` (the same bits; needs numba).
+            :func:`hasim.saa.compiled.grid_pick` (the same bits; needs numba).
 
     Returns:
         (M, 3) command inside the envelope, m/s, real space.

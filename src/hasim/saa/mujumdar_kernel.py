@@ -16,6 +16,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.geometry.cpa import V_EPS
 from hasim.kernel_ops import fmax
 from hasim.saa.base import PAR_EPS

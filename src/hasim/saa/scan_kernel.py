@@ -10,12 +10,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.geometry.cpa import V_EPS
-from hasim.geometry.pruning_kernel import box_overlaps
+from hasim.geometry.pruning_kernel import sweep_order, sweep_overlaps
 from hasim.kernel_ops import fclip, fmax, fmin
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["clip_check", "detect1", "dot3", "grid", "pick", "scan", "sphere1"]
+__all__ = ["clip_check", "detect1", "dot3", "grid_pick", "scan", "sphere1"]
 
 _V_EPS2: float = V_EPS * V_EPS
 _REL_SLACK: float = 1e-6
@@ -134,16 +135,36 @@ def scan(
                 hi[a, ax] = a1 + half + slack
         if m < 2:
             continue
-        box_a, box_b = box_overlaps(lo, hi, m)
-        for q in range(box_a.size):
-            i, j = ids[box_a[q]], ids[box_b[q]]
+        order, sb = sweep_order(lo, hi, m)
+        ss, uu, n_pairs = sweep_overlaps(sb, m)
+        # the aircraft in sweep order, so that the pairs (near in it) read near rows
+        ix = ids[order]
+        ps, vs = np.empty((m, 3)), np.empty((m, 3))
+        for s in range(m):
+            for ax in range(3):
+                ps[s, ax], vs[s, ax] = p[w, ix[s], ax], v[w, ix[s], ax]
+        for q in range(n_pairs):
+            a, b = ss[q], uu[q]
+            if ix[a] > ix[b]:
+                a, b = b, a
+            i, j = ix[a], ix[b]  # i < j: the pair as the reference lists it
             if not (equipped[w, i] or equipped[w, j]):
                 continue
             # one test serves both directions: seen from j, r and v_rel are exactly
             # negated (IEEE subtraction is antisymmetric) and every product, sum and
             # root of the test then rounds to the same value; the earliest conflict
-            # (offer: by time, then index) does not depend on the pairs' order
-            c, t = pair_test(p, v, v, w, i, j, radius, la)
+            # (offer: by time, then index) does not depend on the pairs' order;
+            # pair_test's arithmetic, on the sweep-ordered copies
+            c, t = detect1(
+                ps[b, 0] - ps[a, 0],
+                ps[b, 1] - ps[a, 1],
+                ps[b, 2] - ps[a, 2],
+                -(vs[a, 0] - vs[b, 0]),
+                -(vs[a, 1] - vs[b, 1]),
+                -(vs[a, 2] - vs[b, 2]),
+                radius,
+                la,
+            )
             if not c:
                 continue
             if equipped[w, i]:
@@ -185,49 +206,6 @@ def scan(
 
 
 @numba.njit(cache=True, nogil=True)
-def pick(
-    cand: FloatArray,
-    cand_s: FloatArray,
-    v_ideal: FloatArray,
-    r_s: FloatArray,
-    v_int_s: FloatArray,
-    radius: float,
-    la: float,
-) -> IntArray:
-    """:func:`hasim.saa.compiled.pick_grid` (arguments and result documented there)."""
-    m, n_c = cand.shape[0], cand.shape[1]
-    out = np.zeros(m, np.int64)
-    for a in range(m):
-        rx, ry, rz = r_s[a, 0], r_s[a, 1], r_s[a, 2]
-        row_inside = np.sqrt((rx * rx + ry * ry) + rz * rz) < radius  # linalg.norm order
-        best_free, best_d = -1, np.inf
-        best_any, best_score = 0, -np.inf
-        for c in range(n_c):
-            vx = v_int_s[a, 0] - cand_s[a, c, 0]
-            vy = v_int_s[a, 1] - cand_s[a, c, 1]
-            vz = v_int_s[a, 2] - cand_s[a, c, 2]
-            t, hit, t_in, t_out, inside = sphere1(rx, ry, rz, vx, vy, vz, radius)
-            conflict = inside or (hit and t_in >= 0.0 and t_in <= la)
-            if not conflict:
-                dx = cand[a, c, 0] - v_ideal[a, 0]
-                dy = cand[a, c, 1] - v_ideal[a, 1]
-                dz = cand[a, c, 2] - v_ideal[a, 2]
-                dist = np.sqrt((dx * dx + dy * dy) + dz * dz)  # linalg.norm order
-                if dist < best_d or best_free < 0:
-                    best_free, best_d = c, dist
-            if row_inside:
-                score = -t_out
-            else:
-                ts = fclip(t, 0.0, la)
-                qx, qy, qz = rx + vx * ts, ry + vy * ts, rz + vz * ts
-                score = np.sqrt(dot3(qx, qy, qz, qx, qy, qz))  # einsum
-            if score > best_score:
-                best_any, best_score = c, score
-        out[a] = best_free if best_free >= 0 else best_any
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
 def clip_check(
     v: FloatArray,
     env: FloatArray,
@@ -262,26 +240,38 @@ def clip_check(
 
 
 @numba.njit(cache=True, nogil=True)
-def grid(
+def grid_pick(
     v_clip: FloatArray,
     env: FloatArray,
     sin_h: FloatArray,
     cos_h: FloatArray,
     n_speeds: int,
     z_scale: float,
-) -> tuple[FloatArray, FloatArray]:
-    """The envelope's candidate commands (:func:`hasim.saa.envelope._grid`) of each row,
-    real space and sphere space: (m, n_speeds * 5 * H, 3) ordered (speed, vertical rate,
-    heading); ``env`` (4, m) = (speed_min, speed_max, vz_min, vz_max); ``sin_h``,
-    ``cos_h`` the headings' sines and cosines (numpy's)."""
+    v_ideal: FloatArray,
+    r_s: FloatArray,
+    v_int_s: FloatArray,
+    radius: float,
+    la: float,
+) -> FloatArray:
+    """:func:`hasim.saa.compiled.grid_pick` (arguments and result documented there).
+
+    Each row's candidates are made one at a time, in the reference grid's order
+    (speed, vertical rate, heading) and with its arithmetic
+    (:func:`hasim.saa.envelope._grid`), and judged as the reference's ``_pick`` does;
+    none is stored.
+    """
     m, n_h = v_clip.shape[0], sin_h.size
     frac = (0.0, 0.25, 0.5, 0.75, 1.0)
-    cand = np.empty((m, n_speeds * 5 * n_h, 3))
-    cand_s = np.empty((m, n_speeds * 5 * n_h, 3))
+    out = np.empty((m, 3))
     for a in range(m):
-        cx, cy, cz = v_clip[a, 0], v_clip[a, 1], v_clip[a, 2]
-        s_clip = np.sqrt((cx * cx + cy * cy) + cz * cz)  # linalg.norm order
-        c = 0
+        rx, ry, rz = r_s[a, 0], r_s[a, 1], r_s[a, 2]
+        row_inside = np.sqrt((rx * rx + ry * ry) + rz * rz) < radius  # linalg.norm order
+        cx0, cy0, cz0 = v_clip[a, 0], v_clip[a, 1], v_clip[a, 2]
+        s_clip = np.sqrt((cx0 * cx0 + cy0 * cy0) + cz0 * cz0)  # linalg.norm order
+        have_free, best_d, best_score = False, np.inf, -np.inf
+        free = (0.0, 0.0, 0.0)
+        fallback = (0.0, 0.0, 0.0)
+        first = True
         for q in range(n_speeds):
             s = s_clip if n_speeds == 1 else (env[0, a], s_clip, env[1, a])[q]
             for f in frac:
@@ -289,8 +279,25 @@ def grid(
                 z = fmin(abs(vz), s) * np.sign(vz)
                 hor = np.sqrt(fmax(s * s - z * z, 0.0))
                 for h in range(n_h):
-                    cand[a, c, 0], cand[a, c, 1], cand[a, c, 2] = hor * sin_h[h], hor * cos_h[h], z
-                    cand_s[a, c, 0], cand_s[a, c, 1] = cand[a, c, 0], cand[a, c, 1]
-                    cand_s[a, c, 2] = z * z_scale
-                    c += 1
-    return cand, cand_s
+                    cx, cy = hor * sin_h[h], hor * cos_h[h]
+                    vx, vy, vzs = (
+                        v_int_s[a, 0] - cx,
+                        v_int_s[a, 1] - cy,
+                        v_int_s[a, 2] - z * z_scale,
+                    )
+                    t, hit, t_in, t_out, inside = sphere1(rx, ry, rz, vx, vy, vzs, radius)
+                    if not (inside or (hit and t_in >= 0.0 and t_in <= la)):
+                        dx, dy, dz = cx - v_ideal[a, 0], cy - v_ideal[a, 1], z - v_ideal[a, 2]
+                        dist = np.sqrt((dx * dx + dy * dy) + dz * dz)  # linalg.norm order
+                        if dist < best_d or not have_free:  # argmin: the first on ties
+                            have_free, best_d, free = True, dist, (cx, cy, z)
+                    if row_inside:
+                        score = -t_out
+                    else:
+                        ts = fclip(t, 0.0, la)
+                        qx, qy, qz = rx + vx * ts, ry + vy * ts, rz + vzs * ts
+                        score = np.sqrt(dot3(qx, qy, qz, qx, qy, qz))  # einsum
+                    if score > best_score or first:  # argmax: the first on ties
+                        best_score, fallback, first = score, (cx, cy, z), False
+        out[a, 0], out[a, 1], out[a, 2] = free if have_free else fallback
+    return out

@@ -21,7 +21,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from hasim.geometry.pruning_kernel import emit, pair_buffer, sorted_pairs
+import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
+from hasim.geometry.pruning_kernel import pair_slots, room, sorted_pairs
 from hasim.kernel_ops import fclip, fmin
 from hasim.types import BoolArray, FloatArray, IntArray
 
@@ -34,12 +35,49 @@ __all__ = [
 
 
 @numba.njit(cache=True, nogil=True)
-def _sweep(pos: FloatArray, active: BoolArray, d: float, h: float, out: IntArray) -> int:
-    """Write the pairs of :func:`pairs_within` into ``out`` (3, cap); their count, or
-    -1 when they do not fit (the caller retries with more room)."""
-    n_w = active.shape[0]
-    k = 0
+def _world_pairs(xyz: FloatArray, ax: int, d: float, h: float) -> tuple[IntArray, IntArray, int]:
+    """The sweep positions (s, u), s < u, of :func:`pairs_within`'s pairs among one
+    world's m positions ``xyz`` (m, 3) sorted on the sweep axis ``ax``: ``(s, u,
+    count)``. As :func:`hasim.geometry.pruning_kernel.sweep_overlaps`, every candidate
+    within reach is written and the count advanced by the test."""
+    m = xyz.shape[0]
+    thr = h if ax == 2 else d
     dd = d * d
+    out_s, out_u = pair_slots(m)
+    k = 0
+    for s in range(m):
+        out_s, out_u = room(out_s, out_u, k, m - s)
+        cs, xs, ys, zs = xyz[s, ax], xyz[s, 0], xyz[s, 1], xyz[s, 2]
+        for u in range(s + 1, m):
+            if xyz[u, ax] - cs >= thr:
+                break
+            # the test is symmetric: (-r)^2 == r^2 and |-dz| == |dz| exactly
+            rx, ry, rz = xyz[u, 0] - xs, xyz[u, 1] - ys, xyz[u, 2] - zs
+            out_s[k], out_u[k] = s, u
+            k += (rx * rx + ry * ry < dd) & (abs(rz) < h)
+    return out_s, out_u, k
+
+
+@numba.njit(cache=True, nogil=True)
+def _sweep_axis(xyz: FloatArray, d: float, h: float) -> int:
+    """The axis whose threshold (d, or h for z) is the smallest share of its spread."""
+    ax, best = 0, np.inf
+    for q in range(3):
+        spread = xyz[:, q].max() - xyz[:, q].min()
+        share = (h if q == 2 else d) / max(spread, 1e-300)
+        if share < best:
+            ax, best = q, share
+    return ax
+
+
+@numba.njit(cache=True, nogil=True)
+def pairs_within(
+    pos: FloatArray, active: BoolArray, d: float, h: float
+) -> tuple[IntArray, IntArray, IntArray]:
+    """(w, i, j) of the active pairs with ``dx^2 + dy^2 < d^2`` and ``|dz| < h``, sorted."""
+    n_w, n = active.shape
+    per_world = []
+    total = 0
     for w in range(n_w):
         ids = np.flatnonzero(active[w])
         m = ids.size
@@ -48,43 +86,19 @@ def _sweep(pos: FloatArray, active: BoolArray, d: float, h: float, out: IntArray
         xyz = np.empty((m, 3))
         for a in range(m):
             xyz[a] = pos[w, ids[a]]
-        # sweep along the axis whose threshold is the smallest share of its spread
-        ax, best = 0, np.inf
-        for q in range(3):
-            spread = xyz[:, q].max() - xyz[:, q].min()
-            share = (h if q == 2 else d) / max(spread, 1e-300)
-            if share < best:
-                ax, best = q, share
-        thr = h if ax == 2 else d
+        ax = _sweep_axis(xyz, d, h)
         order = np.argsort(xyz[:, ax], kind="mergesort")
-        key_c = xyz[order, ax].copy()
-        x, y, z = xyz[order, 0].copy(), xyz[order, 1].copy(), xyz[order, 2].copy()
         sid = ids[order]
-        for s in range(m):
-            cs, xs, ys, zs = key_c[s], x[s], y[s], z[s]
-            for u in range(s + 1, m):
-                if key_c[u] - cs >= thr:
-                    break
-                # the test is symmetric: (-r)^2 == r^2 and |-dz| == |dz| exactly
-                rx, ry, rz = x[u] - xs, y[u] - ys, z[u] - zs
-                if rx * rx + ry * ry < dd and abs(rz) < h:
-                    k = emit(out, k, w, sid[s], sid[u])
-                    if k < 0:
-                        return -1
-    return k
-
-
-@numba.njit(cache=True, nogil=True)
-def pairs_within(
-    pos: FloatArray, active: BoolArray, d: float, h: float
-) -> tuple[IntArray, IntArray, IntArray]:
-    """(w, i, j) of the active pairs with ``dx^2 + dy^2 < d^2`` and ``|dz| < h``, sorted."""
-    n = active.shape[1]
-    out = pair_buffer(active.size, 0)
-    k = _sweep(pos, active, d, h, out)
-    while k < 0:
-        out = pair_buffer(active.size, out.shape[1])
-        k = _sweep(pos, active, d, h, out)
+        ss, uu, k = _world_pairs(xyz[order], ax, d, h)
+        per_world.append((w, sid, ss[:k], uu[:k]))
+        total += k
+    out = np.empty((3, total), np.int64)
+    k = 0
+    for w, sid, ss, uu in per_world:
+        for q in range(ss.size):
+            i, j = sid[ss[q]], sid[uu[q]]
+            out[0, k], out[1, k], out[2, k] = w, min(i, j), max(i, j)
+            k += 1
     return sorted_pairs(out, k, n)
 
 
