@@ -34,7 +34,7 @@ from hasim.dynamics.state import (
 from hasim.geometry.angles import wrap_pi
 from hasim.types import BoolArray, FloatArray
 
-__all__ = ["clip_uas_command", "lag", "step_dynamics"]
+__all__ = ["clip_uas_command", "lag", "lag_factors", "step_dynamics"]
 
 
 def lag(x0: FloatArray | float, x_cmd: FloatArray | float, t: float, tau: float) -> FloatArray:
@@ -175,7 +175,7 @@ def step_dynamics(
 
 
 @functools.lru_cache(maxsize=64)
-def _lag_factors(dt: float, tau: float, tau_u: float) -> tuple[float, float, float]:
+def lag_factors(dt: float, tau: float, tau_u: float) -> tuple[float, float, float]:
     """The lags' factors over half a step and a step, numpy's exp (numba's rounds
     differently): ``exp(-(dt / 2) / tau)``, ``exp(-dt / tau)``, ``exp(-dt / tau_u)``."""
     return (
@@ -198,7 +198,7 @@ def _step_compiled(
 
     kern = import_kernels("hasim.dynamics.dynamics_kernel")
     tau_u = params.uas_tau_s
-    k_half, k_full, k_u = _lag_factors(float(dt), params.manned_tau_s, tau_u)
+    k_half, k_full, k_u = lag_factors(float(dt), params.manned_tau_s, tau_u)
     s = state
     pos, vel, psi, theta, theta_cmd, vel_cmd, v_u, clipped = kern.step(
         *as_contiguous(np.float64, s.pos, s.vel, s.speed, s.psi, s.theta),

@@ -52,7 +52,7 @@ from hasim.types import BoolArray, FloatArray, IntArray
 if TYPE_CHECKING:
     from hasim.saa.envelope import Envelope
 
-__all__ = ["clip_check", "grid_pick", "scan_conflicts"]
+__all__ = ["clip_check", "grid_pick", "scan_chosen_rows", "scan_conflicts"]
 
 _KERNELS = "hasim.saa.scan_kernel"
 """The module of the kernels (imported by :func:`hasim.kernels.import_kernels`)."""
@@ -94,6 +94,54 @@ def scan_conflicts(
     out: tuple[IntArray, BoolArray, IntArray, IntArray] = import_kernels(_KERNELS).scan(
         *_as(np.float64, pos_s, vel_s, plan_s), *_as(np.bool_, equipped, active),
         *_as(np.int64, latched), float(radius_m), float(hold_radius_m), float(lookahead_s),
+    )  # fmt: skip
+    return out
+
+
+def scan_chosen_rows(
+    pos: FloatArray,
+    vel: FloatArray,
+    v_plan: FloatArray,
+    speed: FloatArray,
+    equipped: BoolArray,
+    active: BoolArray,
+    latched: IntArray,
+    z_scale: float,
+    radius_m: float,
+    hold_radius_m: float,
+    lookahead_s: float,
+) -> tuple[
+    IntArray, IntArray, IntArray, IntArray, IntArray, FloatArray, FloatArray, FloatArray,
+    FloatArray,
+]:  # fmt: skip
+    """:func:`scan_conflicts` on real-space arrays (taken to sphere space inside, as
+    :func:`hasim.saa.base.to_sphere_space` does), with what step 4 needs of the chosen
+    rows gathered as :func:`hasim.saa.detection.resolve_chosen` gathers them.
+
+    Args:
+        pos, vel, v_plan: (W, N, 3) positions (m), current and plan velocities (m/s),
+            real space. speed: (W, N) cruise speeds, m/s.
+        equipped, active, latched, radius_m, hold_radius_m, lookahead_s: as
+            :func:`scan_conflicts`. z_scale: ``R_h / R_v``.
+
+    Returns:
+        ``(new_latched, n_conflicts, cw, ci, cj, r, v_int, base, spd)``: the first two
+        as :func:`scan_conflicts`; then, for the C resolving aircraft in ``np.nonzero``
+        order, world, own index and chosen intruder (C,) int64, ``p_j - p_i`` and the
+        intruder's velocity in sphere space (C, 3), the velocity to resolve (its plan
+        velocity where that conflicts with the intruder, else its current one; sphere
+        space, (C, 3)) and its cruise speed (C,).
+
+    Raises:
+        hasim.kernels.NumbaMissingError: numba is not installed.
+    """
+    out: tuple[
+        IntArray, IntArray, IntArray, IntArray, IntArray, FloatArray, FloatArray, FloatArray,
+        FloatArray,
+    ] = import_kernels(_KERNELS).scan_rows(
+        *_as(np.float64, pos, vel, v_plan, speed), *_as(np.bool_, equipped, active),
+        *_as(np.int64, latched), float(z_scale), float(radius_m), float(hold_radius_m),
+        float(lookahead_s),
     )  # fmt: skip
     return out
 

@@ -51,6 +51,7 @@ from hasim.types import BoolArray, FloatArray, IntArray
 __all__ = [
     "detect",
     "resolve_chosen",
+    "resolve_rows",
     "select_earliest",
     "sense_and_avoid",
     "sense_and_avoid_compiled",
@@ -325,16 +326,38 @@ def resolve_chosen(
         (W, N, 3) commanded velocity, m/s, real space: ``v_plan`` bit for bit on every
         row not listed.
     """
+    if cw.size == 0:
+        return np.array(v_plan, dtype=np.float64, copy=True)
+    r = pos_s[cw, cj] - pos_s[cw, ci]
+    v_int = vel_s[cw, cj]
+    base = np.where(use_plan[:, None], plan_s[cw, ci], vel_s[cw, ci])
+    spd = np.asarray(speed)[cw, ci]
+    return resolve_rows(v_plan, cw, ci, r, v_int, base, spd, resolver, params, envelope, compiled)
+
+
+def resolve_rows(
+    v_plan: FloatArray,
+    cw: IntArray,
+    ci: IntArray,
+    r: FloatArray,
+    v_int: FloatArray,
+    base: FloatArray,
+    spd: FloatArray,
+    resolver: Resolver,
+    params: SaaParams,
+    envelope: Envelope | None = None,
+    compiled: bool = False,
+) -> FloatArray:
+    """:func:`resolve_chosen` from the rows it gathers: ``r`` = ``p_j - p_i``, ``v_int``
+    the intruder's velocity, ``base`` the velocity to resolve (all (C, 3), sphere space)
+    and ``spd`` (C,) the cruise speed of each resolving aircraft ``(cw, ci)``. The same
+    returns."""
     k = params.z_scale
     n_n = v_plan.shape[1]
     v_cmd = np.array(v_plan, dtype=np.float64, copy=True)
     if cw.size == 0:
         return v_cmd
-    r = pos_s[cw, cj] - pos_s[cw, ci]
-    v_int = vel_s[cw, cj]
-    base = np.where(use_plan[:, None], plan_s[cw, ci], vel_s[cw, ci])
     fast = _compiled_resolve(resolver) if compiled else None
-    spd = np.asarray(speed)[cw, ci]
     if fast is not None:  # a resolver with kernels of its own (SAA1, SAA2, MVP): same bits
         v_res = fast(r, base, v_int, params.hold_radius_m, spd)
     else:
@@ -365,29 +388,25 @@ def sense_and_avoid_compiled(
 ) -> tuple[FloatArray, IntArray, IntArray]:
     """:func:`sense_and_avoid` over every pair, with steps 1-3 and the envelope's grid compiled.
 
-    The compiled scan (:func:`hasim.saa.compiled.scan_conflicts`) finds its own pairs
-    (no pair list); ``active`` (W, N) says which aircraft can be intruders. Step 4 is
-    :func:`resolve_chosen`, as in the reference path. Same returns as
+    The compiled scan (:func:`hasim.saa.compiled.scan_chosen_rows`) finds its own pairs
+    (no pair list), takes the arrays to sphere space and gathers the chosen rows;
+    ``active`` (W, N) says which aircraft can be intruders. Step 4 is
+    :func:`resolve_rows`, as in the reference path. Same returns as
     :func:`sense_and_avoid`.
 
     Raises:
         hasim.saa.compiled.NumbaMissingError: numba is not installed.
     """
-    from hasim.saa.compiled import scan_conflicts
+    from hasim.saa.compiled import scan_chosen_rows
 
     k = params.z_scale
     resolver = _z_scaled(resolver, k)
-    pos_s = to_sphere_space(pos, k)
-    vel_s = to_sphere_space(vel, k)
-    plan_s = to_sphere_space(v_plan, k)
-    eq = np.asarray(equipped, dtype=bool)
-    chosen, use_plan, new_lat, n_conf = scan_conflicts(
-        pos_s, vel_s, plan_s, eq, np.asarray(active, dtype=bool), latched,
-        params.radius_m, params.hold_radius_m, params.lookahead_s,
+    new_lat, n_conf, cw, ci, _, r, v_int, base, spd = scan_chosen_rows(
+        pos, vel, v_plan, speed, np.asarray(equipped, dtype=bool),
+        np.asarray(active, dtype=bool), latched, k, params.radius_m,
+        params.hold_radius_m, params.lookahead_s,
     )  # fmt: skip
-    cw, ci = np.nonzero(chosen >= 0)
-    v_cmd = resolve_chosen(
-        v_plan, pos_s, vel_s, plan_s, speed, cw, ci, chosen[cw, ci], use_plan[cw, ci],
-        resolver, params, envelope, compiled=True,
-    )  # fmt: skip
+    v_cmd = resolve_rows(
+        v_plan, cw, ci, r, v_int, base, spd, resolver, params, envelope, compiled=True
+    )
     return v_cmd, new_lat, n_conf

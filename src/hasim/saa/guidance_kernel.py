@@ -22,7 +22,7 @@ import numpy as np
 import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 from hasim.kernel_ops import fclip, fmax
 from hasim.saa.scan_kernel import dot3
-from hasim.types import BoolArray, FloatArray, IntArray
+from hasim.types import BoolArray, FloatArray, Int8Array, IntArray
 
 __all__ = ["advance_waypoints", "finished_manned", "plan_velocity"]
 
@@ -114,7 +114,7 @@ def advance_waypoints(
 
 @numba.njit(cache=True, nogil=True)
 def finished_manned(
-    pos: FloatArray, kind: IntArray, start: FloatArray, leg: FloatArray, length2: FloatArray
+    pos: FloatArray, kind: Int8Array, start: FloatArray, leg: FloatArray, length2: FloatArray
 ) -> BoolArray:
     """:func:`hasim.sim.motion.finished_manned`: (W, N) manned aircraft whose horizontal
     progress along the start -> destination leg reached its length (the destination's

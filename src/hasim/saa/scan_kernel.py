@@ -16,7 +16,7 @@ from hasim.geometry.pruning_kernel import sweep_order, sweep_overlaps
 from hasim.kernel_ops import fclip, fmax, fmin
 from hasim.types import BoolArray, FloatArray, IntArray
 
-__all__ = ["clip_check", "detect1", "dot3", "grid_pick", "scan", "sphere1"]
+__all__ = ["clip_check", "detect1", "dot3", "grid_pick", "scan", "scan_rows", "sphere1"]
 
 _V_EPS2: float = V_EPS * V_EPS
 _REL_SLACK: float = 1e-6
@@ -203,6 +203,61 @@ def scan(
             else:
                 chosen_plan[w, i] = pair_test(p, plan, v, w, i, new, hold, la)[0]
     return chosen, chosen_plan, new_lat, n_conf
+
+
+@numba.njit(cache=True, nogil=True)
+def _sphere(x: FloatArray, z_scale: float) -> FloatArray:
+    """:func:`hasim.saa.base.to_sphere_space` of a (W, N, 3) array (z times ``z_scale``)."""
+    out = x.copy()
+    for w in range(x.shape[0]):
+        for a in range(x.shape[1]):
+            out[w, a, 2] *= z_scale
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def scan_rows(
+    pos: FloatArray,
+    vel: FloatArray,
+    v_plan: FloatArray,
+    speed: FloatArray,
+    equipped: BoolArray,
+    active: BoolArray,
+    latched: IntArray,
+    z_scale: float,
+    radius: float,
+    hold: float,
+    la: float,
+) -> tuple[
+    IntArray, IntArray, IntArray, IntArray, IntArray, FloatArray, FloatArray, FloatArray,
+    FloatArray,
+]:  # fmt: skip
+    """:func:`hasim.saa.compiled.scan_chosen_rows` (documented there): :func:`scan` on the
+    real-space arrays taken to sphere space here, then the chosen rows gathered."""
+    p, v, pl = _sphere(pos, z_scale), _sphere(vel, z_scale), _sphere(v_plan, z_scale)
+    chosen, chosen_plan, new_lat, n_conf = scan(
+        p, v, pl, equipped, active, latched, radius, hold, la
+    )
+    n_w, n = chosen.shape
+    m = 0
+    for w in range(n_w):
+        for i in range(n):
+            m += chosen[w, i] >= 0
+    cw, ci, cj = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
+    r, v_int, base, spd = np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
+    q = 0
+    for w in range(n_w):  # np.nonzero's order
+        for i in range(n):
+            j = chosen[w, i]
+            if j < 0:
+                continue
+            cw[q], ci[q], cj[q], spd[q] = w, i, j, speed[w, i]
+            for ax in range(3):
+                r[q, ax] = p[w, j, ax] - p[w, i, ax]
+                v_int[q, ax] = v[w, j, ax]
+                base[q, ax] = pl[w, i, ax] if chosen_plan[w, i] else v[w, i, ax]
+            q += 1
+    return new_lat, n_conf, cw, ci, cj, r, v_int, base, spd
 
 
 @numba.njit(cache=True, nogil=True)

@@ -17,17 +17,25 @@ from typing import Any
 
 import numpy as np
 
-from hasim.dynamics.integrate import clip_uas_command
+from hasim.dynamics.integrate import clip_uas_command, lag_factors
 from hasim.dynamics.params import DynamicsParams
-from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan, heading_pitch_to_velocity
+from hasim.dynamics.state import (
+    MANNED,
+    UAS,
+    AircraftState,
+    FlightPlan,
+    heading_pitch_on_rows,
+    heading_pitch_to_velocity,
+)
 from hasim.kernels import as_contiguous
 from hasim.saa.guidance import advance_waypoints, waypoint_velocity
-from hasim.sim.params import SimParams
+from hasim.sim.params import BoxParams, SimParams
 from hasim.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
     "Finish",
     "finished_manned",
+    "fly_and_retire",
     "outside_box",
     "plan_velocity",
     "sequence_waypoints",
@@ -147,3 +155,70 @@ def plan_velocity(
     v_man = heading_pitch_to_velocity(state.speed, state.psi_cmd, state.theta_cmd)
     out: FloatArray = np.where((state.kind == UAS)[..., None], v_uas, v_man)
     return out
+
+
+def fly_and_retire(
+    state: AircraftState,
+    psi_cmd: FloatArray,
+    theta_cmd: FloatArray,
+    v_cmd: FloatArray,
+    uas: BoolArray,
+    plan: FlightPlan,
+    params: SimParams,
+    fin: Finish,
+    tracked: BoolArray,
+    latched: IntArray,
+    kernels: Any,
+) -> tuple[AircraftState, BoolArray, BoolArray, IntArray]:
+    """The step loop's steps 4-5 in one compiled call (:func:`hasim.sim.tail_kernel.tail`):
+    :func:`uas_command`, :func:`hasim.dynamics.integrate.step_dynamics`,
+    :func:`sequence_waypoints`, :func:`finished_manned`, :func:`outside_box` and the
+    retirements, with their bits; then the UAS heading and pitch by numpy, as
+    ``step_dynamics`` does. Not for runs with recorded tracks (they are applied between
+    the dynamics and the sequencing).
+
+    Args:
+        state: the state at t; ``psi_cmd``, ``theta_cmd`` the effective manned commands
+            (rad); ``v_cmd`` (W, N, 3) the SAA's command (m/s); ``uas`` the UAS slots.
+        plan, params, fin: the run's plans, parameters and :class:`Finish`.
+        tracked: (W, N) aircraft flown from recorded tracks (none here: all False).
+        latched: (W, N) the latched intruders.
+        kernels: :mod:`hasim.sim.tail_kernel`.
+
+    Returns:
+        The state at t + dt (waypoint indices and retirements applied), the altitude
+        clips, the UAS that reached their last waypoint, and the latches (-1 for the
+        retired).
+    """
+    dyn, s = params.dynamics, state
+    lags, box = _tail_constants(float(params.dt_s), dyn, params.box)
+    f64 = np.float64
+    pos, vel, psi, theta, th_cmd, vel_cmd, v_u, clipped, wp, active, done, lat = kernels.tail(
+        *as_contiguous(f64, s.pos, s.vel, s.speed, s.psi, s.theta),
+        *as_contiguous(np.int8, s.kind), *as_contiguous(np.bool_, s.active),
+        *as_contiguous(f64, psi_cmd, theta_cmd, v_cmd), *as_contiguous(np.bool_, uas),
+        *as_contiguous(f64, s.theta_cmd, s.vel_cmd), _uas_limits(dyn), lags,
+        float(dyn.floor_m), float(dyn.ceiling_m), *as_contiguous(np.int64, s.wp_index),
+        *as_contiguous(f64, plan.waypoints), *as_contiguous(np.int64, plan.n_waypoints),
+        float(params.uas_capture_radius_m), fin.start, fin.leg, fin.length2,
+        *as_contiguous(np.bool_, tracked), box, *as_contiguous(np.int64, latched),
+    )  # fmt: skip
+    flying_uas = (s.kind == UAS) & s.active
+    if flying_uas.any():
+        psi, theta = heading_pitch_on_rows(v_u, flying_uas, psi, theta)
+    new = s.replace(
+        t=s.t + params.dt_s, pos=pos, vel=vel, psi=psi, theta=theta, theta_cmd=th_cmd,
+        vel_cmd=vel_cmd, wp_index=wp, active=active,
+    )  # fmt: skip
+    return new, clipped, done, lat
+
+
+@functools.lru_cache(maxsize=16)
+def _tail_constants(dt: float, dyn: DynamicsParams, b: BoxParams) -> tuple[FloatArray, FloatArray]:
+    """(k_half, k_full, dt, k_u, tau_u) of the lags and (x_min, x_max, y_min, y_max) of
+    the box, m, for :func:`fly_and_retire` (read-only)."""
+    k_half, k_full, k_u = lag_factors(dt, dyn.manned_tau_s, dyn.uas_tau_s)
+    lags = np.array([k_half, k_full, dt, k_u, float(dyn.uas_tau_s)])
+    box = np.array([b.x_min_m, b.x_max_m, b.y_min_m, b.y_max_m], dtype=np.float64)
+    lags.flags.writeable = box.flags.writeable = False
+    return lags, box

@@ -50,6 +50,7 @@ from hasim.sim.metrics import MetricsAccumulator
 from hasim.sim.motion import (
     Finish,
     finished_manned,
+    fly_and_retire,
     outside_box,
     plan_velocity,
     sequence_waypoints,
@@ -261,9 +262,12 @@ class Stepper:
         self._compiled = params.kernels == "compiled"
         self._guidance: Any = None  # hasim.saa.guidance_kernel on the compiled path
         self._dynamics: Any = None  # hasim.dynamics.dynamics_kernel on the compiled path
+        self._tail: Any = None  # hasim.sim.tail_kernel: compiled, without recorded tracks
         if self._compiled:
             self._guidance = import_kernels("hasim.saa.guidance_kernel")
             self._dynamics = import_kernels("hasim.dynamics.dynamics_kernel")
+            if self._tracks is None:
+                self._tail = import_kernels("hasim.sim.tail_kernel")
         # the compiled scan finds its own pairs
         self._saa_pairs = (
             None if self._compiled else _SaaPairs(state, _equipped(state, params), params)
@@ -322,22 +326,29 @@ class Stepper:
                 )
         else:
             v_cmd = v_plan
-        vel_cmd = uas_command(v_cmd, state, self._uas, dyn, self._dynamics)
-        c2 = time.perf_counter()
         prev = state
-        state, clipped = step_dynamics(
-            state, params.dt_s, dyn, psi_eff, theta_eff, vel_cmd, compiled=self._compiled
-        )
-        if self._tracks is not None:  # recorded tracks are flown open loop
-            state = self._tracks.apply(state)
-        uas = self._uas
-        wp_index, reached = sequence_waypoints(state, prev, self.plan, params, self._guidance)
-        uas_done = reached & uas & prev.active & ~self._tracked
-        wp_index = np.where(uas & prev.active, wp_index, state.wp_index)
-        finished = finished_manned(state, self._finish, self._guidance) & ~self._tracked
-        gone = outside_box(state, params) | uas_done | finished
-        state = state.replace(wp_index=wp_index, active=state.active & ~gone)
-        self._latched = np.where(state.active, self._latched, -1)
+        if self._tail is not None:  # steps 4-5 in one compiled call, the same bits
+            c2 = time.perf_counter()
+            state, clipped, uas_done, self._latched = fly_and_retire(
+                state, psi_eff, theta_eff, v_cmd, self._uas, self.plan, params, self._finish,
+                self._tracked, self._latched, self._tail,
+            )  # fmt: skip
+        else:
+            vel_cmd = uas_command(v_cmd, state, self._uas, dyn, self._dynamics)
+            c2 = time.perf_counter()
+            state, clipped = step_dynamics(
+                state, params.dt_s, dyn, psi_eff, theta_eff, vel_cmd, compiled=self._compiled
+            )
+            if self._tracks is not None:  # recorded tracks are flown open loop
+                state = self._tracks.apply(state)
+            uas = self._uas
+            wp_index, reached = sequence_waypoints(state, prev, self.plan, params, self._guidance)
+            uas_done = reached & uas & prev.active & ~self._tracked
+            wp_index = np.where(uas & prev.active, wp_index, state.wp_index)
+            finished = finished_manned(state, self._finish, self._guidance) & ~self._tracked
+            gone = outside_box(state, params) | uas_done | finished
+            state = state.replace(wp_index=wp_index, active=state.active & ~gone)
+            self._latched = np.where(state.active, self._latched, -1)
         if self.daa is not None:
             state = self.daa.update(state)
         c3 = time.perf_counter()

@@ -1,0 +1,81 @@
+"""The step loop's fused tail (hasim.sim.tail_kernel) equals the step-by-step path.
+
+One crowded world of manned aircraft and UAS in a small box: UAS that reach their
+waypoints and their last one, manned aircraft that pass their destination's plane,
+aircraft that leave the box or the altitude limits, inactive slots and SAA latches.
+Every state of 400 steps is compared bit for bit with the compiled path that runs the
+five kernels and the numpy between them (``Stepper._tail`` None).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from conftest import make_plan, make_state
+from hasim.dynamics.state import MANNED, UAS, AircraftState
+from hasim.pilots.base import PilotSet
+from hasim.pilots.level0 import Level0
+from hasim.saa.base import SaaParams
+from hasim.sim.params import BoxParams, SimParams
+from hasim.sim.stepper import Stepper
+from hasim.units import FT, KT, NM
+
+pytest.importorskip("numba")
+
+
+def _world(seed: int, n: int = 120) -> tuple[AircraftState, object]:
+    rng = np.random.default_rng(seed)
+    pos = np.stack(
+        [rng.uniform(-40e3, 40e3, n), rng.uniform(-40e3, 40e3, n),
+         rng.uniform(2000, 20000, n) * FT], -1,
+    )  # fmt: skip
+    pos[:8, 2] = rng.uniform(300, 600, 8) * FT  # near the floor, descending: clipped
+    kind = np.where(rng.random(n) < 0.35, UAS, MANNED).astype(np.int8)
+    spd = np.where(kind == UAS, rng.uniform(40, 80, n) * KT, rng.uniform(120, 300, n) * KT)
+    psi = rng.uniform(-math.pi, math.pi, n)
+    theta = np.where(np.arange(n) < 8, -0.15, 0.0)
+    state = make_state(pos, spd, psi, theta, kind=kind)
+    state = state.replace(active=rng.random((1, n)) > 0.1, theta_cmd=state.theta.copy())
+    wps = []
+    for a in range(n):
+        ahead = state.pos[0, a] + state.vel[0, a] * rng.uniform(20, 200)
+        if kind[a] == UAS:  # two or three close waypoints: reached and sequenced
+            turn = ahead + rng.normal(0, 3000, 3)
+            wps.append([list(ahead), list(turn)] + ([list(turn + 2000)] if a % 2 else []))
+        else:  # a destination some aircraft pass within the run
+            wps.append([list(ahead)])
+    return state, make_plan(state, wps)
+
+
+@pytest.mark.parametrize(("seed", "equipped"), [(1, "all"), (2, "uas"), (3, "none")])
+def test_fused_tail_equals_the_step_by_step_path(seed: int, equipped: str) -> None:
+    state, plan = _world(seed)
+    saa = SaaParams(resolver="mvp", lookahead_s=120.0, r_h_m=2 * NM, r_v_m=1000 * FT)
+    box = BoxParams(x_min_m=-45e3, x_max_m=45e3, y_min_m=-45e3, y_max_m=45e3)
+    params = SimParams(
+        duration_s=400.0, saa=saa, saa_equipped=equipped, box=box, kernels="compiled"
+    )  # type: ignore[arg-type]
+    pilots = PilotSet((Level0(),), np.zeros((1, state.n_aircraft), np.int64))
+    fused = Stepper(state, plan, params, pilots, np.random.default_rng(0))
+    split = Stepper(state, plan, params, pilots, np.random.default_rng(0))
+    assert fused._tail is not None
+    split._tail = None
+    start_active = int(state.active.sum())
+    for _ in range(400):
+        fused.step()
+        split.step()
+        for f in dataclasses.fields(AircraftState):
+            a, b = getattr(fused.state, f.name), getattr(split.state, f.name)
+            assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), f.name
+        assert fused._latched.tobytes() == split._latched.tobytes()
+    for name in ("los_events", "nmac_events", "time_in_los", "clips", "uas_time"):
+        a, b = getattr(fused.metrics, name), getattr(split.metrics, name)
+        assert np.array_equal(a, b, equal_nan=True), name
+    # the run exercised what the tail decides: sequencing, retirements, clips
+    assert (fused.state.wp_index > 0).sum() >= 5
+    assert int(fused.state.active.sum()) <= start_active - 10
+    assert fused.metrics.clips.sum() > 0
