@@ -357,6 +357,14 @@ def _bench_one(args: argparse.Namespace, n: int, span: float, traffic_dir: Path)
         print(f"BlueSky : {_fmt_rate(b_rate)} sim-s/wall-s ({_bluesky_note(bs_runs)}{best})")
     ratio = h_rate / b_rate if math.isfinite(b_rate) else math.nan
     print(f"ratio   : {ratio:.1f}x" if math.isfinite(ratio) else "ratio   : n/a")
+    if oks and len(oks) == len(bs_runs):  # repetition k of each ran one after the other
+        pairs = [h / r.sim_s_per_wall_s for h, r in zip(hs.rates, oks, strict=False)]
+        print(
+            f"paired  : {median(pairs):.1f}x (median over repetitions of hasim's rate over "
+            f"BlueSky's next run, which share the machine's state: "
+            + ", ".join(f"{p:.1f}" for p in pairs)
+            + ")"
+        )
     aim = _aim_line(n, h_rate, b_rate, bs_bound)
     print(f"aim     : {aim}", flush=True)
     return n, h_rate, b_rate, ratio, aim

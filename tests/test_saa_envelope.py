@@ -85,3 +85,20 @@ def test_speed_up_beyond_envelope_becomes_a_turn() -> None:
     conflict, _, _ = _conflict(r, to_sphere_space(out, K), v_int, R, T)
     assert not conflict[0]
     assert np.linalg.norm(out) <= 360 * KT + 1e-9
+
+
+def test_stacked_envelope_takes_the_same_rows() -> None:
+    """An envelope built from one (4, W, N) array takes the rows the four-array one
+    takes (index arrays and (w, i) tuples), keeps them stacked for the kernels, and
+    the compiled path reads that array without a copy."""
+    from hasim.saa.compiled import _bounds
+
+    rng = np.random.default_rng(5)
+    b = rng.uniform(-20.0, 250.0, (4, 3, 7))
+    stacked, plain = Envelope.of_bounds(b), Envelope(b[0].copy(), b[1].copy(), b[2], b[3])
+    for rows in ((np.array([0, 2, 2]), np.array([6, 0, 3])), np.array([1, 0])):
+        a, c = stacked.take(rows), plain.take(rows)
+        for f in ("speed_min", "speed_max", "vz_min", "vz_max"):
+            assert np.array_equal(getattr(a, f), getattr(c, f))
+        assert a.stacked is not None and c.stacked is None
+        assert _bounds(a) is a.stacked and np.array_equal(_bounds(c), a.stacked)

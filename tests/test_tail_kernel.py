@@ -4,7 +4,9 @@ One crowded world of manned aircraft and UAS in a small box: UAS that reach thei
 waypoints and their last one, manned aircraft that pass their destination's plane,
 aircraft that leave the box or the altitude limits, inactive slots and SAA latches.
 Every state of 400 steps is compared bit for bit with the compiled path that runs the
-five kernels and the numpy between them (``Stepper._tail`` None).
+five kernels and the numpy between them (``Stepper._tail`` None), and the final state
+and metrics (altitude clips, UAS arrival times: the compiled metrics step
+``metrics_kernel.fold_step``) with the numpy reference path's.
 """
 
 from __future__ import annotations
@@ -72,9 +74,20 @@ def test_fused_tail_equals_the_step_by_step_path(seed: int, equipped: str) -> No
             a, b = getattr(fused.state, f.name), getattr(split.state, f.name)
             assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), f.name
         assert fused._latched.tobytes() == split._latched.tobytes()
-    for name in ("los_events", "nmac_events", "time_in_los", "clips", "uas_time"):
-        a, b = getattr(fused.metrics, name), getattr(split.metrics, name)
-        assert np.array_equal(a, b, equal_nan=True), name
+    ref = Stepper(
+        state, plan, dataclasses.replace(params, kernels="numpy"), pilots,
+        np.random.default_rng(0),
+    )  # fmt: skip
+    for _ in range(400):
+        ref.step()
+    for f in dataclasses.fields(AircraftState):
+        a, b = getattr(fused.state, f.name), getattr(ref.state, f.name)
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), f.name
+    for name in ("los_events", "nmac_events", "time_in_los", "clips", "uas_time", "flown"):
+        for other in (split, ref):
+            a, b = getattr(fused.metrics, name), getattr(other.metrics, name)
+            assert np.array_equal(a, b, equal_nan=True), name
+    assert np.isfinite(fused.metrics.uas_time).sum() >= 3  # UAS arrived
     # the run exercised what the tail decides: sequencing, retirements, clips
     assert (fused.state.wp_index > 0).sum() >= 5
     assert int(fused.state.active.sum()) <= start_active - 10

@@ -1,4 +1,5 @@
-"""numba scalar versions of numpy's ``maximum``, ``minimum`` and ``clip`` for the kernels.
+"""numba scalar versions of numpy's ``maximum``, ``minimum`` and ``clip``, and of
+:func:`hasim.geometry.angles.wrap_pi`, for the kernels.
 
 numpy's float maximum and minimum return their *second* argument when the two compare
 equal (the x86 MAXPD/MINPD rule; ``np.maximum(-0.0, 0.0)`` is ``0.0``) and propagate a
@@ -11,11 +12,14 @@ Imported only by kernel modules (it imports numba).
 
 from __future__ import annotations
 
+import math
+
 import numba
+import numpy as np
 
 import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
 
-__all__ = ["fclip", "fmax", "fmin"]
+__all__ = ["fclip", "fmax", "fmin", "wrap_pi"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -41,3 +45,18 @@ def fclip(x: float, lo: float, hi: float) -> float:
     if x > hi:
         return hi
     return x
+
+
+_TWO_PI: float = 2.0 * math.pi
+
+
+@numba.njit(cache=True, nogil=True)
+def wrap_pi(x: float) -> float:
+    """:func:`hasim.geometry.angles.wrap_pi` of one angle (rad), with its arithmetic
+    (``np.mod`` gives numpy's bits in numba)."""
+    w: float = math.pi - np.mod(math.pi - x, _TWO_PI)
+    if w <= -math.pi:
+        w = w + _TWO_PI
+    if x > -math.pi and x <= math.pi:
+        w = x
+    return w

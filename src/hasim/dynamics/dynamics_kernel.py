@@ -10,31 +10,17 @@ arctan2 differ from numpy's in the last bit for some arguments, while sine, cosi
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
 import hasim.kernel_cache  # noqa: F401  (stamps the cache with the dependencies)
-from hasim.kernel_ops import fclip, fmax
+from hasim.kernel_ops import fclip, fmax, wrap_pi
 from hasim.types import BoolArray, FloatArray, Int8Array
 
 __all__ = ["step", "uas_command"]
 
-_TWO_PI: float = 2.0 * math.pi
 _MANNED: int = 0
 _UAS: int = 1
-
-
-@numba.njit(cache=True, nogil=True)
-def _wrap(x: float) -> float:
-    """:func:`hasim.geometry.angles.wrap_pi` of one angle."""
-    w: float = math.pi - np.mod(math.pi - x, _TWO_PI)
-    if w <= -math.pi:
-        w = w + _TWO_PI
-    if x > -math.pi and x <= math.pi:
-        w = x
-    return w
 
 
 @numba.njit(cache=True, nogil=True)
@@ -86,7 +72,7 @@ def step(
             is_m = kind[w, a] == _MANNED and active[w, a]
             is_u = kind[w, a] == _UAS and active[w, a]
             if is_m:
-                e_psi = _wrap(psi[w, a] - psi_c[w, a])
+                e_psi = wrap_pi(psi[w, a] - psi_c[w, a])
                 e_th = theta[w, a] - th_c[w, a]
                 psi_m = psi_c[w, a] + e_psi * k_half
                 th_m = th_c[w, a] + e_th * k_half
@@ -101,7 +87,7 @@ def step(
                     d = sixth * (v0[c] + 4.0 * vm[c] + v1[c])
                     pos_o[w, a, c] = pos[w, a, c] + d
                     vel_o[w, a, c] = v1[c]
-                psi_o[w, a] = _wrap(psi_1)
+                psi_o[w, a] = wrap_pi(psi_1)
                 th_o[w, a] = th_1
             elif is_u:
                 for c in range(3):

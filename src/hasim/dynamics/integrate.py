@@ -148,7 +148,7 @@ def step_dynamics(
 
     z = pos[..., 2]
     clipped = state.active & ((z > params.ceiling_m) | (z < params.floor_m))
-    if np.any(clipped):
+    if clipped.any():
         pos = pos.copy()
         pos[..., 2] = np.clip(z, params.floor_m, params.ceiling_m)
         cm = clipped & manned
@@ -208,7 +208,7 @@ def _step_compiled(
         float(params.ceiling_m),
     )  # fmt: skip
     uas = (state.kind == UAS) & state.active
-    if np.any(uas):
+    if uas.any():
         psi, theta = heading_pitch_on_rows(v_u, uas, psi, theta)
     new = state.replace(
         t=state.t + dt, pos=pos, vel=vel, psi=psi, theta=theta, theta_cmd=theta_cmd,

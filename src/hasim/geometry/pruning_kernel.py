@@ -126,7 +126,8 @@ def sweep_overlaps(sb: FloatArray, m: int) -> tuple[IntArray, IntArray, int]:
     out_s, out_u = pair_slots(m)
     k = 0
     for s in range(m):
-        out_s, out_u = room(out_s, out_u, k, m - s)
+        if out_s.size - k < m - s:  # (the check inline: a call per row costs)
+            out_s, out_u = room(out_s, out_u, k, m - s)
         top, l1, l2, h1, h2 = sb[s, 3], sb[s, 1], sb[s, 2], sb[s, 4], sb[s, 5]
         for u in range(s + 1, m):
             if sb[u, 0] > top:

@@ -213,5 +213,7 @@ def clip_check(
 
 def _bounds(env: Envelope) -> FloatArray:
     """(4, M) speed and vertical-rate bounds of ``env``, the kernels' layout."""
+    if env.stacked is not None:
+        return env.stacked
     out: FloatArray = np.stack([env.speed_min, env.speed_max, env.vz_min, env.vz_max])
     return out.astype(np.float64)

@@ -26,6 +26,7 @@ candidates), so resolvable conflicts cost nothing extra.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -49,9 +50,24 @@ class Envelope:
     speed_max: FloatArray
     vz_min: FloatArray
     vz_max: FloatArray
+    stacked: FloatArray | None = None
+    """The four bounds as one float64 (4, ...) array whose rows the fields are
+    (:meth:`of_bounds`; :meth:`take` keeps it): the compiled kernels' layout, with no
+    stacking per call. None for an envelope built from four separate arrays."""
+
+    @classmethod
+    def of_bounds(cls, bounds: FloatArray) -> Envelope:
+        """From a (4, ...) array of (speed_min, speed_max, vz_min, vz_max), m/s."""
+        b = np.ascontiguousarray(bounds, dtype=np.float64)
+        return cls(b[0], b[1], b[2], b[3], b)
 
     def take(self, rows: np.ndarray | tuple[np.ndarray, ...]) -> Envelope:
         """The envelope of a subset of rows (an index array, or a tuple of them)."""
+        if self.stacked is not None:  # one gather of the (4, ...) array
+            idx: tuple[Any, ...] = (slice(None), *rows) if isinstance(rows, tuple) else (
+                slice(None), rows,
+            )  # fmt: skip
+            return Envelope.of_bounds(self.stacked[idx])
         return Envelope(
             self.speed_min[rows], self.speed_max[rows], self.vz_min[rows], self.vz_max[rows]
         )
@@ -204,7 +220,7 @@ def feasible_command(
     else:
         v_clip = clip_to_envelope(v_ideal, env)
         bad, _, _ = _conflict(r_s, to_sphere_space(v_clip, z_scale), v_int_s, radius, lookahead_s)
-    if not np.any(bad):
+    if not bad.any():
         return v_clip
     out = v_clip.copy()
     fixed = env.speed_min == env.speed_max

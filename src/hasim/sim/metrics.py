@@ -260,6 +260,20 @@ class MetricsAccumulator:
     ) -> None:
         """Fold in one step from ``prev`` to ``state``."""
         moved = prev.active
+        if self.kernels is not None and not self.dense:  # one compiled call, the same bits
+            sp = self.sparse
+            table, self.prev_los, self.prev_nmac, self.in_los = self.kernels.fold_step(
+                *as_contiguous(np.float64, prev.pos, state.pos), *as_contiguous(bool, moved),
+                self.verts, float(dt), float(state.t),
+                (self.flown, self.active_time, self.dev_sum, self.vdev_sum, self.uas_time,
+                 self.clips),
+                *as_contiguous(bool, clipped, uas_done, state.active), self.kind,
+                self._pair_limits, (sp.keys, sp.min_h, sp.min_v, sp.los, sp.nmac),
+                self.prev_los, self.prev_nmac,
+                (self.los_events, self.nmac_events, self.time_in_los),
+            )  # fmt: skip
+            sp.keys, sp.min_h, sp.min_v, sp.los, sp.nmac = table
+            return
         if self.kernels is None:
             step = np.linalg.norm(state.pos - prev.pos, axis=-1)
             self.flown += np.where(moved, step, 0.0)

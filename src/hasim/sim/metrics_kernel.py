@@ -29,6 +29,7 @@ from hasim.types import BoolArray, FloatArray, IntArray
 __all__ = [
     "fold_aircraft",
     "fold_pairs",
+    "fold_step",
     "foot_distance_height",
     "pairs_within",
 ]
@@ -46,7 +47,8 @@ def _world_pairs(xyz: FloatArray, ax: int, d: float, h: float) -> tuple[IntArray
     out_s, out_u = pair_slots(m)
     k = 0
     for s in range(m):
-        out_s, out_u = room(out_s, out_u, k, m - s)
+        if out_s.size - k < m - s:  # (the check inline: a call per row costs)
+            out_s, out_u = room(out_s, out_u, k, m - s)
         cs, xs, ys, zs = xyz[s, ax], xyz[s, 0], xyz[s, 1], xyz[s, 2]
         for u in range(s + 1, m):
             if xyz[u, ax] - cs >= thr:
@@ -267,3 +269,45 @@ def fold_pairs(
         in_los[w, pi[p]] = True
         in_los[w, pj[p]] = True
     return table, los_keys[:n_los], nmac_keys[:n_nmac], in_los
+
+
+@numba.njit(cache=True, nogil=True)
+def fold_step(
+    prev_pos: FloatArray,
+    pos: FloatArray,
+    moved: BoolArray,
+    verts: FloatArray,
+    dt: float,
+    t: float,
+    per_aircraft: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, IntArray],
+    clipped: BoolArray,
+    uas_done: BoolArray,
+    active: BoolArray,
+    kind: IntArray,
+    lim: FloatArray,
+    table: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+    prev_los: IntArray,
+    prev_nmac: IntArray,
+    events: tuple[IntArray, IntArray, FloatArray],
+) -> tuple[
+    tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray], IntArray, IntArray, BoolArray
+]:
+    """:meth:`hasim.sim.metrics.MetricsAccumulator.update` of large worlds in one call:
+    :func:`fold_aircraft`, the altitude clips and the UAS arrival times (in place:
+    ``per_aircraft`` = (flown, active_time, dev_sum, vdev_sum, uas_time, clips); an
+    arrival is the first instant ``t`` a UAS reached its last waypoint), then
+    :func:`fold_pairs` (``events`` = its los_events, nmac_events, time_in_los), whose
+    returns these are."""
+    flown, active_time, dev_sum, vdev_sum, uas_time, clips = per_aircraft
+    fold_aircraft(prev_pos, pos, moved, verts, dt, flown, active_time, dev_sum, vdev_sum)
+    n_w, n = moved.shape
+    for w in range(n_w):
+        for a in range(n):
+            clips[w, a] += clipped[w, a]
+            if uas_done[w, a] and np.isnan(uas_time[w, a]):
+                uas_time[w, a] = t
+    los_events, nmac_events, time_in_los = events
+    return fold_pairs(
+        pos, active, kind, lim, dt, table, prev_los, prev_nmac, los_events, nmac_events,
+        time_in_los,
+    )  # fmt: skip

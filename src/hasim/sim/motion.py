@@ -169,6 +169,7 @@ def fly_and_retire(
     tracked: BoolArray,
     latched: IntArray,
     kernels: Any,
+    has_uas: bool = True,
 ) -> tuple[AircraftState, BoolArray, BoolArray, IntArray]:
     """The step loop's steps 4-5 in one compiled call (:func:`hasim.sim.tail_kernel.tail`):
     :func:`uas_command`, :func:`hasim.dynamics.integrate.step_dynamics`,
@@ -184,6 +185,7 @@ def fly_and_retire(
         tracked: (W, N) aircraft flown from recorded tracks (none here: all False).
         latched: (W, N) the latched intruders.
         kernels: :mod:`hasim.sim.tail_kernel`.
+        has_uas: whether ``uas`` has any slot (False skips the UAS heading and pitch).
 
     Returns:
         The state at t + dt (waypoint indices and retirements applied), the altitude
@@ -203,9 +205,10 @@ def fly_and_retire(
         float(params.uas_capture_radius_m), fin.start, fin.leg, fin.length2,
         *as_contiguous(np.bool_, tracked), box, *as_contiguous(np.int64, latched),
     )  # fmt: skip
-    flying_uas = (s.kind == UAS) & s.active
-    if flying_uas.any():
-        psi, theta = heading_pitch_on_rows(v_u, flying_uas, psi, theta)
+    if has_uas:
+        flying_uas = uas & s.active
+        if flying_uas.any():
+            psi, theta = heading_pitch_on_rows(v_u, flying_uas, psi, theta)
     new = s.replace(
         t=s.t + params.dt_s, pos=pos, vel=vel, psi=psi, theta=theta, theta_cmd=th_cmd,
         vel_cmd=vel_cmd, wp_index=wp, active=active,

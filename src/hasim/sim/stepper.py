@@ -163,11 +163,15 @@ def _envelope(state: AircraftState, params: SimParams) -> Envelope:
     dyn = params.dynamics
     uas = state.kind == UAS
     vz_m = state.speed * np.sin(dyn.max_pitch_rad)
-    return Envelope(
-        speed_min=np.where(uas, dyn.uas_min_speed_mps, state.speed),
-        speed_max=np.where(uas, dyn.uas_max_speed_mps, state.speed),
-        vz_min=np.where(uas, -dyn.uas_max_descent_mps, -vz_m),
-        vz_max=np.where(uas, dyn.uas_max_climb_mps, vz_m),
+    return Envelope.of_bounds(
+        np.stack(
+            [
+                np.where(uas, dyn.uas_min_speed_mps, state.speed),
+                np.where(uas, dyn.uas_max_speed_mps, state.speed),
+                np.where(uas, -dyn.uas_max_descent_mps, -vz_m),
+                np.where(uas, dyn.uas_max_climb_mps, vz_m),
+            ]
+        )
     )
 
 
@@ -188,12 +192,19 @@ def _decide(
     cache: dict[Any, Any] = {}
     for k, policy in enumerate(pilots.policies):
         ctrl = manned & (pilots.assignment == k)
-        if not np.any(ctrl):
+        if not ctrl.any():
             continue
         ctx = DecisionContext(state, plan, ctrl, prev_action, rng, cache, per_world, kernels)
         actions = np.where(ctrl, policy.decide(ctx), actions).astype(np.int8)
         any_ctrl |= ctrl
-    psi_cmd, theta_cmd = apply_actions(state.psi_cmd, state.theta_cmd, actions, any_ctrl, max_pitch)
+    if kernels == "compiled":  # the same bits in one loop (hasim.pilots.actions_kernel)
+        psi_cmd, theta_cmd = import_kernels("hasim.pilots.actions_kernel").apply_actions(
+            state.psi_cmd, state.theta_cmd, actions, any_ctrl, float(max_pitch)
+        )
+    else:
+        psi_cmd, theta_cmd = apply_actions(
+            state.psi_cmd, state.theta_cmd, actions, any_ctrl, max_pitch
+        )
     prev = np.where(any_ctrl, actions, prev_action).astype(np.int8)
     state = state.replace(psi_cmd=psi_cmd, theta_cmd=theta_cmd)
     return with_current_levels(state, pilots), prev
@@ -275,6 +286,7 @@ class Stepper:
         self._envelope = _envelope(state, params)
         self._finish = Finish.of(plan)
         self._uas = state.kind == UAS
+        self._has_uas = bool(self._uas.any())
         self._manned = state.kind == MANNED
         self._rec_every = max(1, round(recorder.every_s / params.dt_s)) if recorder else 0
         self.daa = (
@@ -314,13 +326,13 @@ class Stepper:
         v_plan = plan_velocity(state, self.plan, params, self._guidance)
         equipped = _equipped(state, params)
         psi_eff, theta_eff = state.psi_cmd, state.theta_cmd
-        if np.any(equipped):
+        if equipped.any():
             v_cmd, self._latched = _saa(
                 state, equipped, v_plan, self._latched, self._saa_pairs, self._resolver,
                 params, self._envelope,
             )  # fmt: skip
             resolving = self._manned & (self._latched >= 0)
-            if np.any(resolving):
+            if resolving.any():
                 psi_eff, theta_eff = heading_pitch_on_rows(
                     v_cmd, resolving, psi_eff, theta_eff, dyn.max_pitch_rad
                 )
@@ -331,7 +343,7 @@ class Stepper:
             c2 = time.perf_counter()
             state, clipped, uas_done, self._latched = fly_and_retire(
                 state, psi_eff, theta_eff, v_cmd, self._uas, self.plan, params, self._finish,
-                self._tracked, self._latched, self._tail,
+                self._tracked, self._latched, self._tail, self._has_uas,
             )  # fmt: skip
         else:
             vel_cmd = uas_command(v_cmd, state, self._uas, dyn, self._dynamics)
