@@ -5,8 +5,10 @@ list from :func:`hasim.geometry.pruning.candidate_pairs` and the first half of
 :func:`hasim.saa.detection.sense_and_avoid`: find the conflicts of every equipped
 aircraft with its current velocity (step 1 of the SAA step), choose its earliest
 one, test its plan velocity against the latched and the chosen intruder (step 2),
-and update the latch (step 3). The resolution (step 4) runs on the few chosen rows
-through :func:`hasim.saa.detection.resolve_chosen`, which calls a resolver's own
+and update the latch (step 3); :func:`scan_chosen_rows`, which the step loop calls,
+does the same from real-space arrays and gathers the chosen rows. The resolution
+(step 4) runs on those few rows through :func:`hasim.saa.detection.resolve_rows`
+(:func:`hasim.saa.detection.resolve_chosen` on the reference path), which calls a resolver's own
 kernels (``resolve_compiled``: :mod:`hasim.saa.fasano_kernel`,
 :mod:`hasim.saa.mujumdar_kernel`, :mod:`hasim.saa.mvp_kernel`) and the envelope's:
 :func:`clip_check` (clip and conflict check) and :func:`grid_pick` (one loop over

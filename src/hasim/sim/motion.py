@@ -171,7 +171,7 @@ def fly_and_retire(
     kernels: Any,
     has_uas: bool = True,
 ) -> tuple[AircraftState, BoolArray, BoolArray, IntArray]:
-    """The step loop's steps 4-5 in one compiled call (:func:`hasim.sim.tail_kernel.tail`):
+    """The step loop's steps 3-4 in one compiled call (:func:`hasim.sim.tail_kernel.tail`):
     :func:`uas_command`, :func:`hasim.dynamics.integrate.step_dynamics`,
     :func:`sequence_waypoints`, :func:`finished_manned`, :func:`outside_box` and the
     retirements, with their bits; then the UAS heading and pitch by numpy, as

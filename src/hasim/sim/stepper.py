@@ -339,7 +339,7 @@ class Stepper:
         else:
             v_cmd = v_plan
         prev = state
-        if self._tail is not None:  # steps 4-5 in one compiled call, the same bits
+        if self._tail is not None:  # steps 3-4 in one compiled call, the same bits
             c2 = time.perf_counter()
             state, clipped, uas_done, self._latched = fly_and_retire(
                 state, psi_eff, theta_eff, v_cmd, self._uas, self.plan, params, self._finish,

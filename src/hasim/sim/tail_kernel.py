@@ -3,7 +3,7 @@
 Imported only through :func:`hasim.kernels.import_kernels`, by
 :func:`hasim.sim.motion.fly_and_retire`. :func:`tail` does in one call what the step
 loop otherwise does in five kernel calls and the numpy between them (module docstring
-of :mod:`hasim.sim.stepper`, steps 4-5): the UAS command clipped to its envelope
+of :mod:`hasim.sim.stepper`, steps 3-4): the UAS command clipped to its envelope
 (:func:`hasim.dynamics.dynamics_kernel.uas_command`), the dynamics step
 (:func:`hasim.dynamics.dynamics_kernel.step`), waypoint sequencing and the manned
 finish test (:func:`hasim.saa.guidance_kernel.advance_waypoints`,
