@@ -102,13 +102,12 @@ def _digest_of(py_file: str, st_mtime_ns: int) -> str | None:
 class _DependencyStamp:
     """Mixin for numba's source-file locators: numba's stamp plus the dependency digest."""
 
-    _py_file: str
-
     def get_source_stamp(self) -> Any:
         own = super().get_source_stamp()  # type: ignore[misc]
-        path = Path(self._py_file)
-        if not path.is_file():
+        py_file = getattr(self, "_py_file", None)  # numba's source-file locators set it
+        if not isinstance(py_file, str) or not Path(py_file).is_file():
             return own
+        path = Path(py_file)
         digest = _digest_of(str(path), path.stat().st_mtime_ns)
         return own if digest is None else (own, digest)
 
