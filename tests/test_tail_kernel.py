@@ -92,3 +92,47 @@ def test_fused_tail_equals_the_step_by_step_path(seed: int, equipped: str) -> No
     assert (fused.state.wp_index > 0).sum() >= 5
     assert int(fused.state.active.sum()) <= start_active - 10
     assert fused.metrics.clips.sum() > 0
+
+
+def test_the_state_stays_canonical_and_the_tail_agrees_in_an_airspace_run() -> None:
+    """fly_and_retire hands the state's arrays to the kernel unconverted, so the step
+    loop must keep its state C-contiguous in the kernel dtypes: checked after every
+    step of an airspace run with the trained dynamic pilots (their decisions replace the
+    commands and levels), UAS, SAA1 and the DO-365 monitor (which sets the alert
+    levels); the same run step by step gives the same bytes."""
+    from hasim.scenarios.build import build_scenario
+    from hasim.studies.airspace.run import expand, parse_airspace_run, trained_pilots_available
+
+    if not trained_pilots_available():
+        pytest.skip("the trained policies are not shipped")
+    cfg = parse_airspace_run(
+        {"mode": "shared", "resolver": "fasano", "duration_s": 120.0, "kernels": "compiled",
+         "daa": {"alerting": "DO_365B_no_SUM"}}
+    )  # fmt: skip
+    scenario = expand(cfg, 3).scenario
+    # two builds: the dynamic pilots keep their beliefs, one policy object per run
+    runs = [build_scenario(scenario) for _ in range(2)]
+    fused, split = (
+        Stepper(b.state, b.plan, b.params, b.pilots, np.random.default_rng(1)) for b in runs
+    )
+    assert fused._tail is not None and fused.daa is not None
+    split._tail = None
+    assert fused.state.is_canonical()
+    for _ in range(120):
+        fused.step()
+        split.step()
+        assert fused.state.is_canonical()
+        for f in dataclasses.fields(AircraftState):
+            a, b = getattr(fused.state, f.name), getattr(split.state, f.name)
+            assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), f.name
+    assert fused.state.alert is not None and (fused.state.level > 0).any()
+
+
+def test_canonical_converts_only_what_needs_it() -> None:
+    state, _ = _world(4, n=12)
+    assert state.is_canonical() and state.canonical() is state
+    odd = state.replace(pos=np.asfortranarray(state.pos), wp_index=state.wp_index.astype(np.int32))
+    assert not odd.is_canonical()
+    fixed = odd.canonical()
+    assert fixed.is_canonical() and fixed.speed is state.speed
+    assert fixed.pos.tobytes() == state.pos.tobytes() and fixed.wp_index.dtype == np.int64

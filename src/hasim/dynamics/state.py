@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "MANNED",
+    "STATE_DTYPES",
     "UAS",
     "AircraftState",
     "FlightPlan",
@@ -136,6 +137,26 @@ class AircraftState:
         """Aircraft slots per world N (padding included)."""
         return int(self.pos.shape[1])
 
+    def canonical(self) -> AircraftState:
+        """The same state with every array C-contiguous in its field's dtype
+        (:data:`STATE_DTYPES`), the layout the compiled kernels take: arrays that
+        already are come back as they are (no copy), the values are unchanged."""
+        changes = {}
+        for name, dtype in STATE_DTYPES.items():
+            arr = getattr(self, name)
+            if arr is not None:
+                out: np.ndarray = np.ascontiguousarray(arr, dtype=dtype)
+                if out is not arr:
+                    changes[name] = out
+        return self.replace(**changes) if changes else self
+
+    def is_canonical(self) -> bool:
+        """Whether :meth:`canonical` would return the state itself."""
+        return all(
+            arr is None or (arr.dtype == dtype and arr.flags.c_contiguous)
+            for arr, dtype in ((getattr(self, n), d) for n, d in STATE_DTYPES.items())
+        )
+
     def replace(self, **changes: Any) -> AircraftState:
         """A copy with some fields replaced (the state itself is never mutated).
 
@@ -199,6 +220,14 @@ class AircraftState:
             if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
                 raise ValueError(f"state.{name}: not finite")
 
+
+STATE_DTYPES: dict[str, type] = {
+    "pos": np.float64, "vel": np.float64, "speed": np.float64, "psi": np.float64,
+    "theta": np.float64, "psi_cmd": np.float64, "theta_cmd": np.float64,
+    "vel_cmd": np.float64, "kind": np.int8, "active": np.bool_, "wp_index": np.int64,
+    "level": np.int8, "alert": np.int8,
+}  # fmt: skip
+"""The dtype of each array field of :class:`AircraftState` (:meth:`AircraftState.canonical`)."""
 
 _STATE_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(AircraftState))
 """The fields of :class:`AircraftState`, in order."""

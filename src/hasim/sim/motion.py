@@ -163,7 +163,8 @@ def fly_and_retire(
     theta_cmd: FloatArray,
     v_cmd: FloatArray,
     uas: BoolArray,
-    plan: FlightPlan,
+    waypoints: FloatArray,
+    n_waypoints: IntArray,
     params: SimParams,
     fin: Finish,
     tracked: BoolArray,
@@ -178,10 +179,17 @@ def fly_and_retire(
     ``step_dynamics`` does. Not for runs with recorded tracks (they are applied between
     the dynamics and the sequencing).
 
+    The arrays go to the kernel as they are (no conversion per call: at N = 191 the
+    conversions cost more than the kernel's arithmetic), so they must be C-contiguous in
+    the kernel's dtypes: the state canonical (:meth:`AircraftState.canonical`), the
+    others float64, bool and int64 as annotated. The step loop's are
+    (``tests/test_tail_kernel.py`` checks that its state stays canonical).
+
     Args:
         state: the state at t; ``psi_cmd``, ``theta_cmd`` the effective manned commands
             (rad); ``v_cmd`` (W, N, 3) the SAA's command (m/s); ``uas`` the UAS slots.
-        plan, params, fin: the run's plans, parameters and :class:`Finish`.
+        waypoints, n_waypoints: the plans' waypoints (W, N, K, 3), m, and their counts.
+        params, fin: the run's parameters and :class:`Finish`.
         tracked: (W, N) aircraft flown from recorded tracks (none here: all False).
         latched: (W, N) the latched intruders.
         kernels: :mod:`hasim.sim.tail_kernel`.
@@ -194,16 +202,12 @@ def fly_and_retire(
     """
     dyn, s = params.dynamics, state
     lags, box = _tail_constants(float(params.dt_s), dyn, params.box)
-    f64 = np.float64
     pos, vel, psi, theta, th_cmd, vel_cmd, v_u, clipped, wp, active, done, lat = kernels.tail(
-        *as_contiguous(f64, s.pos, s.vel, s.speed, s.psi, s.theta),
-        *as_contiguous(np.int8, s.kind), *as_contiguous(np.bool_, s.active),
-        *as_contiguous(f64, psi_cmd, theta_cmd, v_cmd), *as_contiguous(np.bool_, uas),
-        *as_contiguous(f64, s.theta_cmd, s.vel_cmd), _uas_limits(dyn), lags,
-        float(dyn.floor_m), float(dyn.ceiling_m), *as_contiguous(np.int64, s.wp_index),
-        *as_contiguous(f64, plan.waypoints), *as_contiguous(np.int64, plan.n_waypoints),
-        float(params.uas_capture_radius_m), fin.start, fin.leg, fin.length2,
-        *as_contiguous(np.bool_, tracked), box, *as_contiguous(np.int64, latched),
+        s.pos, s.vel, s.speed, s.psi, s.theta, s.kind, s.active, psi_cmd, theta_cmd, v_cmd,
+        uas, s.theta_cmd, s.vel_cmd, _uas_limits(dyn), lags, float(dyn.floor_m),
+        float(dyn.ceiling_m), s.wp_index, waypoints, n_waypoints,
+        float(params.uas_capture_radius_m), fin.start, fin.leg, fin.length2, tracked, box,
+        latched,
     )  # fmt: skip
     if has_uas:
         flying_uas = uas & s.active

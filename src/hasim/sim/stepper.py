@@ -254,6 +254,9 @@ class Stepper:
         self._tracked = np.zeros_like(state.active) if tracks is None else tracks.tracked
         if self._tracks is not None:  # (a track may start later: inactive until then)
             state = self._tracks.apply(state)
+        elif params.kernels == "compiled":  # the arrays as the fused tail takes them
+            state = state.canonical()
+            self._tracked = np.ascontiguousarray(self._tracked, dtype=bool)
         for policy in pilots.policies:
             policy.reset(state)
         self.state, self.plan, self.params, self.pilots, self.rng = state, plan, params, pilots, rng
@@ -285,6 +288,8 @@ class Stepper:
         )
         self._envelope = _envelope(state, params)
         self._finish = Finish.of(plan)
+        wp, n_wp = plan.waypoints, plan.n_waypoints
+        self._plan_arrays = (np.ascontiguousarray(wp, float), np.ascontiguousarray(n_wp, np.int64))
         self._uas = state.kind == UAS
         self._has_uas = bool(self._uas.any())
         self._manned = state.kind == MANNED
@@ -342,8 +347,8 @@ class Stepper:
         if self._tail is not None:  # steps 3-4 in one compiled call, the same bits
             c2 = time.perf_counter()
             state, clipped, uas_done, self._latched = fly_and_retire(
-                state, psi_eff, theta_eff, v_cmd, self._uas, self.plan, params, self._finish,
-                self._tracked, self._latched, self._tail, self._has_uas,
+                state, psi_eff, theta_eff, v_cmd, self._uas, *self._plan_arrays, params,
+                self._finish, self._tracked, self._latched, self._tail, self._has_uas,
             )  # fmt: skip
         else:
             vel_cmd = uas_command(v_cmd, state, self._uas, dyn, self._dynamics)
