@@ -79,4 +79,5 @@ def test_a_loaded_kernel_is_stamped_with_its_dependencies() -> None:
     path = SRC / "saa" / "scan_kernel.py"
     assert digest == kernel_cache.dependency_digest(path)
     assert SRC / "geometry" / "pruning_kernel.py" in kernel_cache.hasim_imports(path)
-    assert own is not None and own != digest
+    numba_locator = type(locator).__mro__[2]  # (the wrapper, the mixin, numba's class)
+    assert own == numba_locator.get_source_stamp(locator)

@@ -206,9 +206,10 @@ def test_missing_numba_is_a_one_line_user_error(monkeypatch: pytest.MonkeyPatch)
     assert not kernels_available()
     b = _one_world([[0, 0, 5000], [20e3, 0, 5000]], [[200, 0, 0], [-200, 0, 0]])
     with pytest.raises(UserError, match=r'kernels = "compiled" needs numba') as err:
-        compiled.scan_conflicts(
-            b["pos"], b["vel"], b["plan"], b["eq"], b["active"], b["lat"], 9260.0, 9300.0, 60.0
-        )
+        compiled.scan_chosen_rows(
+            b["pos"], b["vel"], b["plan"], b["speed"], b["eq"], b["active"], b["lat"], 1.0,
+            9260.0, 9300.0, 60.0,
+        )  # fmt: skip
     assert "\n" not in str(err.value)
 
 

@@ -1,7 +1,7 @@
 """numba's on-disk cache of hasim's kernels, invalidated when a kernel's dependencies change.
 
 numba stamps a cached function with its own source file only. A kernel that calls a
-kernel of another file (the SAA scan calls :func:`hasim.geometry.pruning_kernel.box_overlaps`)
+kernel of another file (the SAA scan calls :func:`hasim.geometry.pruning_kernel.sweep_overlaps`)
 or reads a constant of another module (numba freezes globals at compile time) keeps
 its cached machine code when only that other file changes: the old code runs,
 silently (numba's documentation, "Cache invalidation fails to recognize changes in
@@ -71,20 +71,21 @@ def hasim_imports(path: Path, root: Path = PACKAGE_ROOT) -> list[Path]:
 def dependency_digest(path: Path, root: Path = PACKAGE_ROOT) -> str:
     """SHA-256 of ``path`` and of the hasim modules it depends on (module docstring):
     the imports of kernel modules are followed, those of other modules are not."""
-    seen: set[Path] = set()
-    todo = [path.resolve()]
+    start = path.resolve()
+    seen: dict[Path, bytes] = {}
+    todo = [start]
     while todo:
         f = todo.pop()
         if f in seen:
             continue
-        seen.add(f)
-        if f == path.resolve() or _KERNEL_MARK in f.read_text(encoding="utf-8"):
+        seen[f] = f.read_bytes()
+        if f == start or _KERNEL_MARK.encode() in seen[f]:
             todo.extend(hasim_imports(f, root))
     h = hashlib.sha256()
     for f in sorted(seen):
         h.update(str(f.relative_to(root)).encode())
         h.update(b"\0")
-        h.update(f.read_bytes())
+        h.update(seen[f])
         h.update(b"\0")
     return h.hexdigest()
 

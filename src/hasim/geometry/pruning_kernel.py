@@ -102,12 +102,10 @@ def pair_slots(m: int) -> tuple[IntArray, IntArray]:
 
 @numba.njit(cache=True, nogil=True)
 def room(out_s: IntArray, out_u: IntArray, k: int, need: int) -> tuple[IntArray, IntArray]:
-    """The two buffers (their first ``k`` slots kept), grown if they have fewer than
-    ``need`` slots after those (to twice their size, or more if ``need`` asks)."""
-    cap = out_s.size
-    if cap - k >= need:
-        return out_s, out_u
-    cap = max(2 * cap, k + need)
+    """The two buffers grown (their first ``k`` slots kept) to twice their size, or to
+    ``k + need`` if that is more. The sweeps call it when fewer than ``need`` slots
+    are left after ``k`` (the check stays in their loop: a call per row costs)."""
+    cap = max(2 * out_s.size, k + need)
     a, b = np.empty(cap, np.int64), np.empty(cap, np.int64)
     a[:k], b[:k] = out_s[:k], out_u[:k]
     return a, b
@@ -119,14 +117,13 @@ def sweep_overlaps(sb: FloatArray, m: int) -> tuple[IntArray, IntArray, int]:
     boxes ``sb`` of :func:`sweep_order`, in (s, u) order: ``(s, u, count)``.
 
     Every candidate within the sweep axis' reach is written and the count advanced by
-    the other two axes' test (no branch on it: the loop then runs about four times
-    faster than one that branches on each of the ~10% of candidates that overlap).
-    Before each row the buffers are grown, if needed, to hold every box after it.
+    the other two axes' test, with no branch on its outcome (docs/benchmarks.md, "Large
+    N"). Before each row the buffers are grown, if needed, to hold every box after it.
     """
     out_s, out_u = pair_slots(m)
     k = 0
     for s in range(m):
-        if out_s.size - k < m - s:  # (the check inline: a call per row costs)
+        if out_s.size - k < m - s:
             out_s, out_u = room(out_s, out_u, k, m - s)
         top, l1, l2, h1, h2 = sb[s, 3], sb[s, 1], sb[s, 2], sb[s, 4], sb[s, 5]
         for u in range(s + 1, m):

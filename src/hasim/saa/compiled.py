@@ -1,14 +1,14 @@
 r"""The SAA step's hot loops as compiled kernels (issue 13; reference: :mod:`hasim.saa.detection`).
 
-:func:`scan_conflicts` does, for every world, what the numpy path does with a pair
+:func:`scan_chosen_rows` does, for every world, what the numpy path does with a pair
 list from :func:`hasim.geometry.pruning.candidate_pairs` and the first half of
 :func:`hasim.saa.detection.sense_and_avoid`: find the conflicts of every equipped
 aircraft with its current velocity (step 1 of the SAA step), choose its earliest
 one, test its plan velocity against the latched and the chosen intruder (step 2),
-and update the latch (step 3); :func:`scan_chosen_rows`, which the step loop calls,
-does the same from real-space arrays and gathers the chosen rows. The resolution
-(step 4) runs on those few rows through :func:`hasim.saa.detection.resolve_rows`
-(:func:`hasim.saa.detection.resolve_chosen` on the reference path), which calls a resolver's own
+update the latch (step 3), and gather what step 4 needs of the chosen rows. The
+resolution (step 4) runs on those few rows through
+:func:`hasim.saa.detection.resolve_rows` (by way of
+:func:`hasim.saa.detection.resolve_chosen` on the reference path), which calls a resolver's own
 kernels (``resolve_compiled``: :mod:`hasim.saa.fasano_kernel`,
 :mod:`hasim.saa.mujumdar_kernel`, :mod:`hasim.saa.mvp_kernel`) and the envelope's:
 :func:`clip_check` (clip and conflict check) and :func:`grid_pick` (one loop over
@@ -54,50 +54,10 @@ from hasim.types import BoolArray, FloatArray, IntArray
 if TYPE_CHECKING:
     from hasim.saa.envelope import Envelope
 
-__all__ = ["clip_check", "grid_pick", "scan_chosen_rows", "scan_conflicts"]
+__all__ = ["clip_check", "grid_pick", "scan_chosen_rows"]
 
 _KERNELS = "hasim.saa.scan_kernel"
 """The module of the kernels (imported by :func:`hasim.kernels.import_kernels`)."""
-
-
-def scan_conflicts(
-    pos_s: FloatArray,
-    vel_s: FloatArray,
-    plan_s: FloatArray,
-    equipped: BoolArray,
-    active: BoolArray,
-    latched: IntArray,
-    radius_m: float,
-    hold_radius_m: float,
-    lookahead_s: float,
-) -> tuple[IntArray, BoolArray, IntArray, IntArray]:
-    """Steps 1-3 of the SAA step for every world (module docstring), compiled.
-
-    Args:
-        pos_s, vel_s, plan_s: (W, N, 3) positions (m), current and plan velocities
-            (m/s), in sphere space (:func:`hasim.saa.base.to_sphere_space`).
-        equipped: (W, N) aircraft running SAA (active ones only).
-        active: (W, N) aircraft flying (only they are intruders).
-        latched: (W, N) int64 latched intruder, -1 for none.
-        radius_m: detection radius R (sphere space), m.
-        hold_radius_m: hold radius R' of the plan check, m.
-        lookahead_s: look-ahead T, s.
-
-    Returns:
-        ``(chosen, chosen_plan, new_latched, n_conflicts)``: chosen (W, N) int64, the
-        intruder each aircraft resolves against this step (-1: none); chosen_plan
-        (W, N) bool, whether its plan velocity conflicts with that intruder (radius
-        R'); new_latched (W, N) int64; n_conflicts (W,) int64, the detected
-        conflicting ordered pairs per world.
-
-    Raises:
-        hasim.kernels.NumbaMissingError: numba is not installed.
-    """
-    out: tuple[IntArray, BoolArray, IntArray, IntArray] = import_kernels(_KERNELS).scan(
-        *_as(np.float64, pos_s, vel_s, plan_s), *_as(np.bool_, equipped, active),
-        *_as(np.int64, latched), float(radius_m), float(hold_radius_m), float(lookahead_s),
-    )  # fmt: skip
-    return out
 
 
 def scan_chosen_rows(
@@ -116,23 +76,31 @@ def scan_chosen_rows(
     IntArray, IntArray, IntArray, IntArray, IntArray, FloatArray, FloatArray, FloatArray,
     FloatArray,
 ]:  # fmt: skip
-    """:func:`scan_conflicts` on real-space arrays (taken to sphere space inside, as
+    """Steps 1-3 of the SAA step for every world (module docstring), compiled, on
+    real-space arrays (taken to sphere space inside, as
     :func:`hasim.saa.base.to_sphere_space` does), with what step 4 needs of the chosen
     rows gathered as :func:`hasim.saa.detection.resolve_chosen` gathers them.
 
     Args:
         pos, vel, v_plan: (W, N, 3) positions (m), current and plan velocities (m/s),
             real space. speed: (W, N) cruise speeds, m/s.
-        equipped, active, latched, radius_m, hold_radius_m, lookahead_s: as
-            :func:`scan_conflicts`. z_scale: ``R_h / R_v``.
+        equipped: (W, N) aircraft running SAA (active ones only).
+        active: (W, N) aircraft flying (only they are intruders).
+        latched: (W, N) int64 latched intruder, -1 for none.
+        z_scale: ``R_h / R_v``.
+        radius_m: detection radius R (sphere space), m.
+        hold_radius_m: hold radius R' of the plan check, m.
+        lookahead_s: look-ahead T, s.
 
     Returns:
-        ``(new_latched, n_conflicts, cw, ci, cj, r, v_int, base, spd)``: the first two
-        as :func:`scan_conflicts`; then, for the C resolving aircraft in ``np.nonzero``
-        order, world, own index and chosen intruder (C,) int64, ``p_j - p_i`` and the
-        intruder's velocity in sphere space (C, 3), the velocity to resolve (its plan
-        velocity where that conflicts with the intruder, else its current one; sphere
-        space, (C, 3)) and its cruise speed (C,).
+        ``(new_latched, n_conflicts, cw, ci, cj, r, v_int, base, spd)``: new_latched
+        (W, N) int64, the intruder each aircraft resolves against this step (-1: none);
+        n_conflicts (W,) int64, the detected conflicting ordered pairs per world; then,
+        for the C resolving aircraft in ``np.nonzero`` order, world, own index and
+        chosen intruder (C,) int64, ``p_j - p_i`` and the intruder's velocity in sphere
+        space (C, 3), the velocity to resolve (its plan velocity where that conflicts
+        with the intruder, else its current one; sphere space, (C, 3)) and its cruise
+        speed (C,).
 
     Raises:
         hasim.kernels.NumbaMissingError: numba is not installed.

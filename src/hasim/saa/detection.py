@@ -326,8 +326,6 @@ def resolve_chosen(
         (W, N, 3) commanded velocity, m/s, real space: ``v_plan`` bit for bit on every
         row not listed.
     """
-    if cw.size == 0:
-        return np.array(v_plan, dtype=np.float64, copy=True)
     r = pos_s[cw, cj] - pos_s[cw, ci]
     v_int = vel_s[cw, cj]
     base = np.where(use_plan[:, None], plan_s[cw, ci], vel_s[cw, ci])

@@ -47,7 +47,7 @@ def _world_pairs(xyz: FloatArray, ax: int, d: float, h: float) -> tuple[IntArray
     out_s, out_u = pair_slots(m)
     k = 0
     for s in range(m):
-        if out_s.size - k < m - s:  # (the check inline: a call per row costs)
+        if out_s.size - k < m - s:
             out_s, out_u = room(out_s, out_u, k, m - s)
         cs, xs, ys, zs = xyz[s, ax], xyz[s, 0], xyz[s, 1], xyz[s, 2]
         for u in range(s + 1, m):
