@@ -19,15 +19,27 @@ from hasim.kernels import kernels_available
 from hasim.pilots.actions import STRAIGHT
 from hasim.pilots.base import DecisionContext, PilotSet
 from hasim.runner import run_sweep
-from hasim.runner.batching import AUTO_MAX_WORLDS, auto_batch_size, batch_key, plan_batches
-from hasim.runner.runs import RunSpec, make_kind_run, register_run_kind
+from hasim.runner.batching import (
+    AUTO_MAX_WORLDS,
+    SharingRunKind,
+    auto_batch_size,
+    batch_key,
+    plan_batches,
+    world_count,
+)
+from hasim.runner.runs import RunSpec, get_run_kind, make_kind_run, register_run_kind
 from hasim.runner.study import StudyPlan
 from hasim.runner.sweep import run_plan
 from hasim.scenarios.build import build_batch, build_scenario
 from hasim.scenarios.loader import parse_scenario
 from hasim.sim.engine import RandomDrawError, fly_worlds, simulate, simulate_worlds
 from hasim.sim.stepper import Stepper
-from hasim.studies.airspace.batch import simulate_airspace_batch
+from hasim.studies.airspace.batch import (
+    AIRSPACE_RUN,
+    simulate_airspace_batch,
+    simulate_airspace_runs,
+    simulation_config,
+)
 from hasim.studies.airspace.run import (
     expand,
     parse_airspace_run,
@@ -69,6 +81,31 @@ def test_airspace_batch_equals_runs_one_by_one(kernels: str) -> None:
         assert _no_timings(b) == _no_timings(one)
         assert b["timings"]["batch_worlds"] == 4
     assert sum(b["los_events"] for b in batched) > 0  # the comparison covers events
+
+
+@needs_pilots
+def test_manned_mode_runs_share_their_world_and_equal_their_own_runs() -> None:
+    """Nobody resolves in manned mode: the resolvers' runs of a seed are one world, and
+    each summary (its own resolver's) is the one its run gives alone."""
+    cfgs = [
+        parse_airspace_run({"mode": "manned", "resolver": r, "traffic": TRAFFIC}, "test")
+        for r in ("fasano", "mvp")
+    ]
+    assert simulation_config(cfgs[0]) == simulation_config(cfgs[1])
+    runs = [(c, s) for s in (0, 1) for c in cfgs]
+    shared = simulate_airspace_runs(runs)
+    for (c, s), b in zip(runs, shared, strict=True):
+        assert b["resolver"] == c.resolver and b["timings"]["batch_worlds"] == 2
+        assert _no_timings(b) == _no_timings(simulate_airspace(c, s).summary)
+    assert sum(b["n_encounters"] for b in shared) > 0
+    assert isinstance(AIRSPACE_RUN, SharingRunKind)
+    other, fasano = (
+        parse_airspace_run({"mode": "shared", "resolver": r, "traffic": TRAFFIC}, "test")
+        for r in ("mvp", "fasano")
+    )
+    assert simulation_config(other) != simulation_config(fasano)  # SAA resolves there
+    with pytest.raises(ValueError, match="differ"):
+        simulate_airspace_runs([(cfgs[0], 0), (other, 0)])
 
 
 class _Coin:
@@ -281,6 +318,23 @@ class _DrawingKind:
         return 1
 
 
+@needs_pilots
+def test_shared_worlds_through_the_runner_equal_runs_one_by_one(tmp_path: Path) -> None:
+    """Manned mode under two resolvers: rows, results and details equal (timings aside)
+    with one world per seed in the batched study."""
+    kw: dict[str, Any] = {"seeds": [0, 1, 2], "modes": ["manned"], "resolvers": ["fasano", "mvp"]}
+    kw["base"] = {"traffic": TRAFFIC, "duration_s": 300.0}
+    run_responsibility_study(tmp_path / "a", n_jobs=1, batch=1, **kw)
+    run_responsibility_study(tmp_path / "b", n_jobs=1, batch=3, **kw)
+    ta, tb = _tree(tmp_path / "a", True), _tree(tmp_path / "b", True)
+    assert ta == tb and sum(k.startswith("runs/") for k in ta) == 6
+    timings = {
+        json.dumps(json.loads(d.read_text())["summary"]["timings"], sort_keys=True)
+        for d in (tmp_path / "b" / "details").glob("*.json")
+    }
+    assert len(timings) == 1 and '"batch_worlds": 3' in timings.pop()  # one call of 3 worlds
+
+
 def test_a_failing_batch_runs_one_by_one(tmp_path: Path) -> None:
     register_run_kind("test-drawing", _DrawingKind())
     runs = tuple(make_kind_run("test-drawing", {"x": 1}, s, {}) for s in range(4))
@@ -311,6 +365,58 @@ def test_plan_batches_partitions_each_group_evenly(groups: list[int], size: int)
     for g in set(groups):
         sizes = [len(b) for b in batches if json.loads(b[0].config_json)["group"] == g]
         assert max(sizes) - min(sizes) <= 1 and len(sizes) == -(-groups.count(g) // size)
+    assert all(len(b) == 1 for b in plan_batches(specs, 1))
+
+
+class _SharingKind:
+    """A sharing run kind whose ``alias`` field the simulation ignores."""
+
+    def validate(self, data: Mapping[str, Any], source: str) -> dict[str, Any]:
+        return dict(data)
+
+    def execute(
+        self, data: Mapping[str, Any], seed: int, trajectory_path: Path | None
+    ) -> dict[str, Any]:
+        return {"value": seed}
+
+    def execute_batch(self, data: Mapping[str, Any], seeds: Sequence[int]) -> list[dict[str, Any]]:
+        return [{"value": s} for s in seeds]
+
+    def world_bytes(self, data: Mapping[str, Any]) -> int:
+        return 1
+
+    def simulation_config(self, data: Mapping[str, Any]) -> dict[str, Any]:
+        return {k: v for k, v in data.items() if k != "alias"}
+
+    def execute_shared(
+        self, datas: Sequence[Mapping[str, Any]], seeds: Sequence[int]
+    ) -> list[dict[str, Any]]:
+        return [{"value": s} for s in seeds]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.tuples(st.integers(0, 2), st.integers(0, 6), st.integers(0, 2)), max_size=40),
+    st.integers(2, 5),
+)
+def test_plan_batches_keeps_a_shared_world_in_one_batch(
+    runs: list[tuple[int, int, int]], size: int
+) -> None:
+    """Runs of one simulation config and seed (aliases) are one world: in one batch,
+    and a batch holds at most ``size`` worlds (``size`` 1: every run alone)."""
+    register_run_kind("test-sharing", _SharingKind())
+    assert isinstance(get_run_kind("test-sharing"), SharingRunKind)
+    unique = sorted(set(runs))
+    specs = [make_kind_run("test-sharing", {"g": g, "alias": a}, s, {}) for g, s, a in unique]
+    batches = plan_batches(specs, size)
+    assert sorted(s.run_id for b in batches for s in b) == sorted(s.run_id for s in specs)
+    where: dict[tuple[str | None, int], int] = {}
+    for i, b in enumerate(batches):
+        keys = {batch_key(s) for s in b}
+        assert len(keys) == 1 and 1 <= len({s.seed for s in b}) <= size
+        for s in b:
+            assert where.setdefault((batch_key(s), s.seed), i) == i
+    assert world_count(specs) == len({(g, s) for g, s, _ in unique}) == len(where)
     assert all(len(b) == 1 for b in plan_batches(specs, 1))
 
 

@@ -9,9 +9,13 @@ its own, bit for bit; the run ids, files and Parquet rows do not change
 not a result) is the batch's, with ``batch_worlds``.
 
 * :func:`batch_key`: runs with equal keys may share a batch (scenario runs: the
-  config without ``sim.seed``; runs of a :class:`BatchRunKind`: the config).
+  config without ``sim.seed``; runs of a :class:`BatchRunKind`: the config; of a
+  :class:`SharingRunKind`: the config as its simulation sees it).
 * :func:`plan_batches`: the pending runs grouped by key and cut into batches of at
   most ``batch`` worlds (:func:`auto_batch_size` from the memory and the workers).
+  Runs of one key and one seed are one world: a :class:`SharingRunKind` simulates
+  it once and gives each run its own summary (in a responsibility study, the
+  ``manned`` mode's runs of one seed under every resolver, which nothing resolves).
 * :func:`execute_batch`: one batch, validated and id-checked like
   :func:`hasim.runner.runs.execute_run`.
 
@@ -36,6 +40,7 @@ from hasim.scenarios.schema import ScenarioConfig
 __all__ = [
     "AUTO_MAX_WORLDS",
     "BatchRunKind",
+    "SharingRunKind",
     "auto_batch_size",
     "batch_key",
     "check_fits",
@@ -44,6 +49,7 @@ __all__ = [
     "simulate_configs",
     "world_bytes",
     "world_bytes_estimate",
+    "world_count",
 ]
 
 AUTO_MAX_WORLDS: int = 16
@@ -62,6 +68,27 @@ class BatchRunKind(RunKind, Protocol):
 
     def world_bytes(self, data: Mapping[str, Any]) -> int:
         """Estimated memory of one world of this config in a batch, bytes."""
+        ...
+
+
+@runtime_checkable
+class SharingRunKind(BatchRunKind, Protocol):
+    """A batchable run kind whose configs can differ in fields its simulation ignores.
+
+    Runs whose :meth:`simulation_config` and seed are equal are simulated once (one
+    world of the batch); each still gets the summary its own config gives alone.
+    """
+
+    def simulation_config(self, data: Mapping[str, Any]) -> dict[str, Any]:
+        """The validated config without what cannot change the simulation."""
+        ...
+
+    def execute_shared(
+        self, datas: Sequence[Mapping[str, Any]], seeds: Sequence[int]
+    ) -> list[dict[str, Any]]:
+        """The summary of every run (``datas[i]``, ``seeds[i]``), all of one
+        :meth:`simulation_config`: each equal to ``execute``'s (``timings`` aside), each
+        distinct seed simulated once."""
         ...
 
 
@@ -102,9 +129,27 @@ def batch_key(spec: RunSpec) -> str | None:
     data = json.loads(spec.config_json)
     if spec.kind == DEFAULT_KIND:
         data.get("sim", {}).pop("seed", None)
-    elif not isinstance(get_run_kind(spec.kind), BatchRunKind):
-        return None
+    else:
+        kind = get_run_kind(spec.kind)
+        if isinstance(kind, SharingRunKind):
+            data = kind.simulation_config(data)
+        elif not isinstance(kind, BatchRunKind):
+            return None
     return canonical_json({"kind": spec.kind, "config": data})
+
+
+def world_count(specs: Sequence[RunSpec]) -> int:
+    """The number of worlds the runs need: distinct (:func:`batch_key`, seed), and one
+    per unbatchable run."""
+    worlds = set()
+    n_single = 0
+    for s in specs:
+        key = batch_key(s)
+        if key is None:
+            n_single += 1
+        else:
+            worlds.add((key, s.seed))
+    return len(worlds) + n_single
 
 
 def world_bytes(spec: RunSpec) -> int:
@@ -161,16 +206,18 @@ def auto_batch_size(specs: Sequence[RunSpec], n_jobs: int | None) -> int:
     jobs = max(1, n_jobs if n_jobs is not None and n_jobs > 0 else os.cpu_count() or 1)
     per_world = max(world_bytes(s) for s in specs)
     by_memory = max(1, _available_bytes() // (4 * jobs * per_world))
-    by_workers = max(1, math.ceil(len(specs) / (2 * jobs)))
+    by_workers = max(1, math.ceil(world_count(specs) / (2 * jobs)))
     return int(min(AUTO_MAX_WORLDS, by_memory, by_workers))
 
 
 def plan_batches(specs: Sequence[RunSpec], batch: int) -> list[tuple[RunSpec, ...]]:
-    """The runs grouped by :func:`batch_key` and cut into batches of at most ``batch``.
+    """The runs grouped by :func:`batch_key` and cut into batches of at most ``batch``
+    worlds.
 
-    A group of g runs becomes ``ceil(g / batch)`` batches of near-equal size, in the
-    order of ``specs``; unbatchable runs (and every run when ``batch`` is 1) are
-    batches of one.
+    A group of g seeds becomes ``ceil(g / batch)`` batches of near-equal numbers of
+    seeds, in the order of ``specs``, each with every run of its seeds (runs of one
+    key and seed share a world); unbatchable runs (and every run when ``batch`` is 1)
+    are batches of one.
     """
     if batch < 1:
         raise ValueError(f"plan_batches: batch must be >= 1, got {batch}")
@@ -183,12 +230,14 @@ def plan_batches(specs: Sequence[RunSpec], batch: int) -> list[tuple[RunSpec, ..
         else:
             groups.setdefault(key, []).append(s)
     for runs in groups.values():
-        n = math.ceil(len(runs) / batch)
-        size, extra = divmod(len(runs), n)
+        seeds = list(dict.fromkeys(s.seed for s in runs))
+        n = math.ceil(len(seeds) / batch)
+        size, extra = divmod(len(seeds), n)
         start = 0
         for k in range(n):
             stop = start + size + (1 if k < extra else 0)
-            out.append(tuple(runs[start:stop]))
+            part = set(seeds[start:stop])
+            out.append(tuple(s for s in runs if s.seed in part))
             start = stop
     return out
 
@@ -212,5 +261,7 @@ def execute_batch(specs: Sequence[RunSpec]) -> list[dict[str, Any]]:
         return simulate_configs(cfgs[0], seeds)
     datas = [s.resolved() for s in specs]
     kind = get_run_kind(specs[0].kind)
+    if isinstance(kind, SharingRunKind):
+        return kind.execute_shared(datas, seeds)
     assert isinstance(kind, BatchRunKind)  # batch_key is None otherwise
     return kind.execute_batch(datas[0], seeds)

@@ -5,6 +5,12 @@ or several seeds of one config as worlds of one engine call
 (:func:`simulate_airspace_batch`, :mod:`hasim.runner.batching`): every seed keeps its
 own traffic, levels and auto duration, and each summary equals the one-run summary
 of that seed bit for bit (``tests/test_batch.py``), apart from ``timings``.
+
+Runs that differ only where the simulation cannot see it share their worlds
+(:func:`simulation_config`, :func:`simulate_airspace_runs`): in ``manned`` mode nobody
+is equipped with sense and avoid, so the resolver is never called and the runs of one
+seed under every resolver are one simulation; each run's summary still names its own
+resolver.
 """
 
 from __future__ import annotations
@@ -26,7 +32,17 @@ from hasim.studies.airspace.run import (
 )
 from hasim.studies.airspace.summary import reference_key, run_summary
 
-__all__ = ["AIRSPACE_RUN", "simulate_airspace_batch"]
+__all__ = ["AIRSPACE_RUN", "simulate_airspace_batch", "simulate_airspace_runs", "simulation_config"]
+
+
+def simulation_config(cfg: AirspaceRunConfig) -> dict[str, Any]:
+    """The config as its simulation sees it (JSON): without ``resolver`` in ``manned``
+    mode, where no aircraft is equipped (:func:`hasim.studies.airspace.levels.apply_mode`),
+    so every resolver gives the same bits (tested)."""
+    data: dict[str, Any] = cfg.model_dump(mode="json", exclude_none=True)
+    if cfg.mode == "manned":
+        data.pop("resolver", None)
+    return data
 
 
 def simulate_airspace_batch(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> list[dict[str, Any]]:
@@ -41,9 +57,30 @@ def simulate_airspace_batch(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> lis
         hasim.io.UserError: the trained pilots cannot be loaded.
         ValueError: the seeds' worlds differ in their number of aircraft.
     """
+    return simulate_airspace_runs([(cfg, s) for s in seeds])
+
+
+def simulate_airspace_runs(runs: Sequence[tuple[AirspaceRunConfig, int]]) -> list[dict[str, Any]]:
+    """The summary of every run (cfg, seed), each distinct seed simulated once.
+
+    The configs must share one :func:`simulation_config`; the worlds are the distinct
+    seeds, in order of first appearance, flown from the first run's config, and each
+    run's summary is :func:`run_summary` of its own config on its seed's world:
+    equal to :func:`simulate_airspace`'s (``timings`` aside), as
+    :func:`simulate_airspace_batch`'s.
+
+    Raises:
+        ValueError: the configs differ in their simulation config, or as
+            :func:`simulate_airspace_batch`.
+    """
+    from hasim.runner.runs import canonical_json
     from hasim.scenarios.build import build_batch
     from hasim.sim.engine import simulate_worlds
 
+    if len({canonical_json(simulation_config(c)) for c, _ in runs}) > 1:
+        raise ValueError("airspace batch: the runs differ in more than the seed and aliases")
+    cfg = runs[0][0]
+    seeds = list(dict.fromkeys(s for _, s in runs))
     t0 = time.perf_counter()
     exps = [expand(cfg, s) for s in seeds]
     built = build_batch([e.scenario for e in exps], own_durations=True)
@@ -69,10 +106,13 @@ def simulate_airspace_batch(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> lis
         "sim_s_per_wall_s": round(sum(durations) / (t2 - t_ref), 3) if t2 > t_ref else None,
         **{f"{k}_s": round(v, 6) for k, v in results[0].timings_s.items()},
     }
-    return [
-        run_summary(cfg, s, e, ids, r, tracker.world(w, ids), timings)
-        for w, (s, e, ids, r) in enumerate(zip(seeds, exps, built.world_ids, results, strict=True))
-    ]
+    world = {s: w for w, s in enumerate(seeds)}
+    out = []
+    for c, s in runs:  # what run_summary reads of exp the simulation config fixes
+        w = world[s]
+        ids = built.world_ids[w]
+        out.append(run_summary(c, s, exps[w], ids, results[w], tracker.world(w, ids), timings))
+    return out
 
 
 class _AirspaceRun:
@@ -92,6 +132,18 @@ class _AirspaceRun:
     def execute_batch(self, data: Mapping[str, Any], seeds: Sequence[int]) -> list[dict[str, Any]]:
         cfg = parse_airspace_run(data, f"airspace batch seeds {list(seeds)}")
         return simulate_airspace_batch(cfg, seeds)
+
+    def simulation_config(self, data: Mapping[str, Any]) -> dict[str, Any]:
+        return simulation_config(parse_airspace_run(data, "airspace run"))
+
+    def execute_shared(
+        self, datas: Sequence[Mapping[str, Any]], seeds: Sequence[int]
+    ) -> list[dict[str, Any]]:
+        runs = [
+            (parse_airspace_run(d, f"airspace run seed {s}"), s)
+            for d, s in zip(datas, seeds, strict=True)
+        ]
+        return simulate_airspace_runs(runs)
 
     def world_bytes(self, data: Mapping[str, Any]) -> int:
         t = parse_airspace_run(data, "airspace run").traffic
