@@ -32,7 +32,9 @@ from pathlib import Path
 
 from common import default_bench_sim_path, generate_traffic, run_bluesky, write_traffic_csv
 from hasim.kernels import kernels_available
+from hasim.runner.runs import canonical_json
 from hasim.runner.sweep import parse_seeds
+from hasim.studies.airspace.batch import simulation_config
 from hasim.studies.airspace.run import expand, parse_airspace_run
 from hasim.studies.responsibility.study import (
     DEFAULT_RESOLVERS,
@@ -82,10 +84,21 @@ def main() -> None:
     cpus = os.cpu_count()
     cfg = parse_airspace_run({**base, "mode": MODES[0], "resolver": DEFAULT_RESOLVERS[0]}, "b")
     n_aircraft = len(expand(cfg, seeds[0]).scenario.aircraft)
+    cfgs = [
+        parse_airspace_run({**base, "mode": m, "resolver": r}, "b")
+        for m in MODES
+        for r in DEFAULT_RESOLVERS
+    ]
+    cells = {canonical_json(simulation_config(c)) for c in cfgs}
     print(
         f"# responsibility study{f' (preset {args.preset})' if args.preset else ''}: {n_runs} "
         f"runs, seeds {args.seeds}, {sim_s:.0f} simulated s of {n_aircraft} aircraft; "
         f"n_jobs {args.n_jobs}; load avg {load} on {cpus} CPUs"
+    )
+    print(
+        f"# batched, the study flies {len(cells) * len(seeds)} worlds for its {n_runs} runs "
+        "(a seed's manned-mode runs are one world: nobody resolves there); the rates "
+        "below count every run's simulated seconds"
     )
     walls: dict[tuple[str, str], float] = {}
     for k in args.kernels:
