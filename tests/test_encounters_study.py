@@ -30,7 +30,7 @@ from hasim.pilots.rules import VerticalRule
 from hasim.scenarios.encounters import generate_encounters
 from hasim.stats import bootstrap_mean_interval, mean_interval, wilson_interval
 from hasim.studies.encounters import difficult as D
-from hasim.studies.encounters.difficult import REASON_NAMES
+from hasim.studies.encounters.difficult import REASON_NAMES, DifficultResult
 from hasim.studies.encounters.docs import PAPER, encounters_markdown
 from hasim.studies.encounters.study import (
     EncounterStudyConfig,
@@ -244,6 +244,28 @@ def test_study_is_deterministic(small: EncounterStudyResult) -> None:
     assert not np.array_equal(
         other.cases[(10.0, "L0vL0")].min_h_m, small.cases[(10.0, "L0vL0")].min_h_m
     )
+
+
+def _same_labels(a: DifficultResult, b: DifficultResult) -> None:
+    for f in dataclasses.fields(DifficultResult):
+        np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
+
+
+def test_parallel_study_equals_the_serial_one(small: EncounterStudyResult) -> None:
+    """Labels and cases as tasks of one pool of two workers: the serial study's bits."""
+    par = run_encounter_study(dataclasses.replace(SMALL, workers=2), stand_in)
+    assert summary_text(study_summary(par)) == summary_text(study_summary(small))
+    assert par.labels.keys() == small.labels.keys()
+    assert par.pairing_labels.keys() == small.pairing_labels.keys()
+    for h, lab in small.labels.items():
+        _same_labels(par.labels[h], lab)
+    for key, lab in small.pairing_labels.items():
+        _same_labels(par.pairing_labels[key], lab)
+    assert list(par.cases) == list(small.cases)
+    for key, out in small.cases.items():
+        np.testing.assert_array_equal(par.cases[key].min_h_m, out.min_h_m)
+        np.testing.assert_array_equal(par.cases[key].final_alt_offset_m, out.final_alt_offset_m)
+    assert any(lab.difficult.any() for lab in small.pairing_labels.values())
 
 
 def test_real_level1_small_study() -> None:

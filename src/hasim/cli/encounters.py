@@ -122,7 +122,8 @@ def encounters_command(
         "encounters_study"
     ),
     workers: Annotated[
-        int, typer.Option(min=1, max=4096, help="Processes over the (horizon, pairing) batches.")
+        int,
+        typer.Option(min=1, max=4096, help="Processes over the difficult labels and the cases."),
     ] = 1,
     t_cpa_s: Annotated[
         str, typer.Option("--t-cpa-s", help="Time to the CPA at the start, MIN-MAX s.")

@@ -179,8 +179,9 @@ class EncounterStudyConfig:
         pairings: pairing names (:func:`parse_pairing`).
         seed: seed of the encounter generator (and of the simulations).
         post_cpa_s: simulated time after the latest CPA of the set, s.
-        workers: parallel processes over the (horizon, pairing) cases (joblib/loky); 1
-            runs in this process. The result does not depend on it.
+        workers: parallel processes over the difficult labels and the (horizon, pairing)
+            cases, one pool of tasks (joblib/loky); 1 runs in this process. The result
+            does not depend on it (tested).
         encounter_params: distributions of the encounters (DESIGN 8.1 defaults).
         well_clear: also measure loss of DO-365 DAA well clear between the two aircraft
             (``[daa] ownships = "all"``, the corrective level's volume, docs/daa.md): each
@@ -375,6 +376,44 @@ def _case_task(
     )
 
 
+def _label(enc: EncounterSet, h: float, key: str | None, search: SearchParams) -> DifficultResult:
+    """The joint difficult label at horizon ``h`` (``key`` None) or the per-pairing one
+    of the responders ``key``, each from its own first detection."""
+    if key is None:
+        return label_difficult(enc.state, enc.plan, h, search=search)
+    return label_difficult(
+        enc.state, enc.plan, h, search=search, responders=RESPONDERS[key], own_detection=True
+    )
+
+
+@dataclass(frozen=True)
+class _Task:
+    """One task of a parallel study: a difficult label (``name``: the responders key,
+    None for the joint label) or a case (``name``: the pairing)."""
+
+    what: str
+    cfg: EncounterStudyConfig
+    horizon_nm: float
+    name: str | None
+    search: SearchParams
+    duration_s: float
+    factory: PilotFactory | None
+
+
+def _study_task(task: _Task) -> tuple[_Task, DifficultResult | CaseOutcome, float]:
+    """Worker entry point of a parallel study: the task's result from the regenerated
+    (bit-identical) encounters, and its wall time, s."""
+    t0 = time.perf_counter()
+    if task.what == "label":
+        res: DifficultResult | CaseOutcome = _label(
+            _encounters(task.cfg), task.horizon_nm, task.name, task.search
+        )
+    else:
+        assert task.name is not None
+        res = _case_task((task.cfg, task.horizon_nm, task.name, task.duration_s, task.factory))
+    return task, res, time.perf_counter() - t0
+
+
 def run_encounter_study(
     cfg: EncounterStudyConfig,
     pilot_factory: PilotFactory | None = None,
@@ -411,28 +450,44 @@ def run_encounter_study(
     labels: dict[float, DifficultResult] = {}
     pairing_labels: dict[tuple[float, str], DifficultResult] = {}
     keys = sorted({parse_pairing(p).responders_key for p in cfg.pairings})
-    for k, h in enumerate(cfg.horizons_nm):
-        tick("difficult", k, len(cfg.horizons_nm))
-        t0 = time.perf_counter()
-        labels[float(h)] = label_difficult(enc.state, enc.plan, h, search=search)
-        for key in keys:
-            pairing_labels[(float(h), key)] = label_difficult(
-                enc.state, enc.plan, h, search=search, responders=RESPONDERS[key],
-                own_detection=True,
-            )  # fmt: skip
-        timings[f"difficult_{h:g}"] = time.perf_counter() - t0
-    tick("difficult", len(cfg.horizons_nm), len(cfg.horizons_nm))
     todo = [(float(h), p) for h in cfg.horizons_nm for p in cfg.pairings]
     cases: dict[tuple[float, str], CaseOutcome] = {}
-    tick("cases", 0, len(todo))
     if cfg.workers > 1 and len(todo) > 1:
+        # the labels and the cases are independent tasks of one pool (labels first: the
+        # longest); each worker regenerates the encounters, the same bits
         from hasim.runner.backends import parallel_map
 
-        items = [(cfg, h, p, duration, pilot_factory) for h, p in todo]
-        for out in parallel_map(_case_task, items, backend="loky", n_jobs=cfg.workers):
-            cases[(out.horizon_nm, out.pairing)] = out
-            tick("cases", len(cases), len(todo))
+        def task(what: str, h: float, name: str | None) -> _Task:
+            return _Task(what, cfg, h, name, search, duration, pilot_factory)
+
+        items = [task("label", float(h), k) for h in cfg.horizons_nm for k in (None, *keys)]
+        items += [task("case", h, p) for h, p in todo]
+        timings.update({f"difficult_{h:g}": 0.0 for h in cfg.horizons_nm})
+        tick("cases", 0, len(todo))
+        for t, res, wall in parallel_map(_study_task, items, backend="loky", n_jobs=cfg.workers):
+            if isinstance(res, CaseOutcome):
+                cases[(t.horizon_nm, res.pairing)] = res
+                tick("cases", len(cases), len(todo))
+                continue
+            if t.name is None:
+                labels[t.horizon_nm] = res
+            else:
+                pairing_labels[(t.horizon_nm, t.name)] = res
+            timings[f"difficult_{t.horizon_nm:g}"] += wall  # its labels' task times
+        labels = {float(h): labels[float(h)] for h in cfg.horizons_nm}  # the serial order
+        pairing_labels = {
+            (float(h), k): pairing_labels[(float(h), k)] for h in cfg.horizons_nm for k in keys
+        }
     else:
+        for k, h in enumerate(cfg.horizons_nm):
+            tick("difficult", k, len(cfg.horizons_nm))
+            t0 = time.perf_counter()
+            labels[float(h)] = _label(enc, float(h), None, search)
+            for key in keys:
+                pairing_labels[(float(h), key)] = _label(enc, float(h), key, search)
+            timings[f"difficult_{h:g}"] = time.perf_counter() - t0
+        tick("difficult", len(cfg.horizons_nm), len(cfg.horizons_nm))
+        tick("cases", 0, len(todo))
         for h, p in todo:
             steps = (lambda d, t: tick("steps", d, t)) if progress is not None else None
             cases[(h, p)] = run_case(
