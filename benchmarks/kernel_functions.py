@@ -95,6 +95,8 @@ def _unary(kind: int, x: np.ndarray) -> np.ndarray:
             out[i] = np.exp(v)
         elif kind == 4:
             out[i] = np.arcsin(v / 8.0)
+        elif kind == 5:
+            out[i] = np.tan(v)
         else:
             out[i] = np.mod(np.pi - v, 2.0 * np.pi)
     return out
@@ -123,6 +125,7 @@ def main() -> None:
         "sqrt": np.sqrt(np.abs(x)),
         "exp": np.exp(x),
         "arcsin": np.arcsin(x / 8.0),
+        "tan": np.tan(x),
         "mod": np.mod(np.pi - x, 2.0 * np.pi),
     }
     for k, (name, ref) in enumerate(refs.items()):

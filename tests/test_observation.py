@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import make_plan, make_state
 from hasim.dynamics.state import MANNED, UAS, AircraftState, FlightPlan
@@ -485,3 +487,43 @@ def test_compiled_wrap_pi_and_mod_equal_numpys_bits() -> None:
         m = np.array([npmod(float(a), float(bb)) for a in x])
         assert np.mod(x, bb).tobytes() == m.tobytes()
     assert np.count_nonzero(np.abs(x) > pi) > 10000  # the wrapping branch ran
+
+
+@pytest.mark.skipif(not kernels_available(), reason="numba is not installed")
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([0.0, 1.0, 1e-12, 1e4]),
+    st.sampled_from([0.0, 1.0, 1e-7]),
+)
+def test_compiled_frames_and_paths_equal_numpys_bits(seed: int, scale: float, vz: float) -> None:
+    """frames + on_track by the kernel: every array of every aircraft, bit for bit,
+    with zero speeds, offsets, pitches and slopes (of both signs) among them."""
+    from hasim.geometry.track import TrackOffsets
+    from hasim.pilots.observation_pairs import frames, heading_pitch, on_track
+    from hasim.pilots.observation_prep_kernel import frames_and_paths
+
+    rng = np.random.default_rng(seed)
+    m = 64
+    P = rng.normal(0.0, 5e4, (3, m))
+    V = rng.normal(0.0, 150.0, (3, m)) * scale
+    V[2] *= vz
+    V[:, :4] = 0.0  # standing still
+    V[2, 4:12:2], V[2, 5:12:2] = 0.0, -0.0  # level, pitch +-0
+    terms = {
+        k: rng.normal(0.0, s, m)
+        for k, s in (("course", 3.0), ("cross", 2e3), ("height", 300.0), ("slope", 0.1))
+    }
+    for x in terms.values():  # exact zeros of both signs
+        r = rng.random(m)
+        x[r < 0.2], x[r < 0.1] = -0.0, 0.0
+    terms = {k: x[None] for k, x in terms.items()}
+    trk = TrackOffsets(distance=np.abs(terms["cross"]), progress=np.zeros((1, m)), **terms)
+    psi, theta = heading_pitch(V)
+    want = (frames(psi, theta), *on_track(P, V, trk))
+    got = frames_and_paths(
+        P, V, psi, theta, *(terms[k].ravel() for k in terms), np.tan(terms["slope"].ravel())
+    )
+    for name, a, b in zip(("F", "foot", "vp", "rejoin", "t1", "u"), want, got, strict=True):
+        np.testing.assert_array_equal(a, b, err_msg=name)
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), name  # signed zeros too

@@ -256,10 +256,11 @@ def observe(
             sweep-and-prune candidates that can meet the LoS cylinder within the
             window (:func:`hasim.geometry.pruning.candidate_pairs`, a proven superset
             of the detectable pairs), ``"auto"`` dense for N <= 64. Identical results.
-        kernels: the pruned path's pair terms, the offsets from the planned track and
-            the per-pilot fields by numpy (the reference) or by numba
-            (:func:`hasim.pilots.observation_kernel.select_pruned`,
+        kernels: the pruned path's pair terms, the offsets from the planned track, the
+            frames and return paths and the per-pilot fields by numpy (the reference)
+            or by numba (:func:`hasim.pilots.observation_kernel.select_pruned`,
             :func:`hasim.geometry.track_kernel.track_parts`,
+            :func:`hasim.pilots.observation_prep_kernel.frames_and_paths`,
             :mod:`hasim.pilots.observation_tail_kernel`): the same bits.
 
     Returns:
@@ -274,9 +275,18 @@ def observe(
     prev = np.full((w_n, n), STRAIGHT, np.int8) if prev_action is None else prev_action
     P, V = soa(state.pos), soa(state.vel)
     psi, theta = heading_pitch(V)
-    F = frames(psi, theta)
     trk = track_offsets(state.pos, plan.polyline(), compiled=kernels == "compiled")
-    back = on_track(P, V, trk)
+    if kernels == "compiled":  # frames and on_track in one pass, the same bits
+        F, *paths = import_kernels("hasim.pilots.observation_prep_kernel").frames_and_paths(
+            P, V, psi, theta,
+            *as_contiguous(np.float64, *(x.ravel() for x in (trk.course, trk.cross,
+                                                            trk.height, trk.slope))),
+            np.tan(trk.slope.ravel()),
+        )  # fmt: skip
+        back = ReturnPaths(*paths)
+    else:
+        F = frames(psi, theta)
+        back = on_track(P, V, trk)
     if method == "auto":
         method = "dense" if n <= AUTO_ALL_PAIRS_MAX_N else "pruned"
     if method == "dense":
