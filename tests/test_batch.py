@@ -335,6 +335,48 @@ def test_shared_worlds_through_the_runner_equal_runs_one_by_one(tmp_path: Path) 
     assert len(timings) == 1 and '"batch_worlds": 3' in timings.pop()  # one call of 3 worlds
 
 
+@needs_pilots
+def test_prepared_references_are_the_batches_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The references computed by the preparation tasks (one per seed for the runs of
+    every mode and resolver) give the batch's summaries without a reference run in it."""
+    import hasim.studies.airspace.interaction as interaction
+
+    base = {"traffic": TRAFFIC, "duration_s": 300.0}
+    specs = [
+        make_kind_run("airspace", {**base, "mode": m, "resolver": r}, s, {})
+        for m, r in (("manned", "fasano"), ("manned", "mvp"), ("shared", "mvp"))
+        for s in (0, 1, 2)
+    ]
+    tasks = batching.plan_preparations(specs, 2)
+    keys = [k for task in tasks for k in task[3]]
+    assert len(tasks) == 2 and len(keys) == len(set(keys)) == 3  # one group, 3 seeds
+    assert {k for _, k, _, _ in batching.preparation_keys(specs)} == set(keys)
+    prepared: dict[str, Any] = {}
+    for task in tasks:
+        prepared.update(batching.prepare(task))
+    shared = [s for s in specs if '"shared"' in s.config_json]
+    interaction.REFERENCES._items.clear()
+    want = batching.execute_batch(shared)  # simulates its references
+    scans: list[int] = []
+    real = interaction.ReferenceScan
+
+    def counting(*a: Any, **kw: Any) -> Any:
+        scans.append(1)
+        return real(*a, **kw)
+
+    monkeypatch.setattr(interaction, "ReferenceScan", counting)
+    interaction.REFERENCES._items.clear()
+    got = batching.execute_batch(shared, prepared)
+    assert not scans  # no reference run in the batch
+    assert [_no_timings(g) for g in got] == [_no_timings(w) for w in want]
+    assert sum(g["n_encounters"] for g in got) > 0
+    interaction.REFERENCES._items.clear()
+    batching.execute_batch(shared)
+    assert scans == [1]  # the counter sees a batch's own reference run
+    bad = ("airspace", json.dumps({"mode": "nope"}), (0,), ("k",))
+    assert batching.prepare(bad) == {}  # a failing preparation leaves it to the batches
+
+
 def test_a_failing_batch_runs_one_by_one(tmp_path: Path) -> None:
     register_run_kind("test-drawing", _DrawingKind())
     runs = tuple(make_kind_run("test-drawing", {"x": 1}, s, {}) for s in range(4))

@@ -16,6 +16,10 @@ not a result) is the batch's, with ``batch_worlds``.
   Runs of one key and one seed are one world: a :class:`SharingRunKind` simulates
   it once and gives each run its own summary (in a responsibility study, the
   ``manned`` mode's runs of one seed under every resolver, which nothing resolves).
+* :func:`plan_preparations`: what the batches of a :class:`PreparingRunKind` need
+  computed first (the airspace runs' reference runs, which every mode and resolver of
+  a seed shares): one task per group of seeds, run before the batches, so that each
+  value is computed once and not once per worker that meets it.
 * :func:`execute_batch`: one batch, validated and id-checked like
   :func:`hasim.runner.runs.execute_run`.
 
@@ -40,12 +44,16 @@ from hasim.scenarios.schema import ScenarioConfig
 __all__ = [
     "AUTO_MAX_WORLDS",
     "BatchRunKind",
+    "PreparingRunKind",
     "SharingRunKind",
     "auto_batch_size",
     "batch_key",
     "check_fits",
     "execute_batch",
     "plan_batches",
+    "plan_preparations",
+    "preparation_keys",
+    "prepare",
     "simulate_configs",
     "world_bytes",
     "world_bytes_estimate",
@@ -90,6 +98,81 @@ class SharingRunKind(BatchRunKind, Protocol):
         :meth:`simulation_config`: each equal to ``execute``'s (``timings`` aside), each
         distinct seed simulated once."""
         ...
+
+
+@runtime_checkable
+class PreparingRunKind(SharingRunKind, Protocol):
+    """A sharing run kind whose runs need a value that runs of other configs share,
+    computed before the batches (:func:`plan_preparations`)."""
+
+    def preparation(self, data: Mapping[str, Any], seed: int) -> tuple[str, str] | None:
+        """``(group, key)`` of the value the run needs (None: nothing): runs with equal
+        keys need the same value, and the values of one group's seeds can be computed
+        in one :meth:`prepare` call."""
+        ...
+
+    def prepare(self, data: Mapping[str, Any], seeds: Sequence[int]) -> list[Any]:
+        """The value of each seed for the runs of ``data``'s group (any run of it)."""
+        ...
+
+    def execute_prepared(
+        self,
+        datas: Sequence[Mapping[str, Any]],
+        seeds: Sequence[int],
+        prepared: Mapping[str, Any],
+    ) -> list[dict[str, Any]]:
+        """:meth:`execute_shared` with the values already computed (by key; a missing
+        one is computed as without them); the same summaries."""
+        ...
+
+
+def preparation_keys(specs: Sequence[RunSpec]) -> list[tuple[str, str, int, RunSpec]]:
+    """``(group, key, seed, spec)`` of every run of a :class:`PreparingRunKind` that
+    needs a value."""
+    out = []
+    for s in specs:
+        kind = get_run_kind(s.kind) if s.kind != DEFAULT_KIND else None
+        if isinstance(kind, PreparingRunKind):
+            prep = kind.preparation(json.loads(s.config_json), s.seed)
+            if prep is not None:
+                out.append((prep[0], prep[1], s.seed, s))
+    return out
+
+
+def plan_preparations(
+    specs: Sequence[RunSpec], batch: int
+) -> list[tuple[str, str, tuple[int, ...], tuple[str, ...]]]:
+    """The preparation tasks of ``specs``: ``(kind, config JSON, seeds, keys)``, each key
+    once, a group's seeds cut into tasks of at most ``batch`` seeds (near-equal sizes)."""
+    groups: dict[str, tuple[RunSpec, dict[int, str]]] = {}
+    for group, key, seed, spec in preparation_keys(specs):
+        groups.setdefault(group, (spec, {}))[1].setdefault(seed, key)
+    out = []
+    for spec, keyed in groups.values():
+        seeds = list(keyed)
+        n = math.ceil(len(seeds) / max(1, batch))
+        size, extra = divmod(len(seeds), n)
+        start = 0
+        for k in range(n):
+            stop = start + size + (1 if k < extra else 0)
+            part = seeds[start:stop]
+            out.append((spec.kind, spec.config_json, tuple(part), tuple(keyed[s] for s in part)))
+            start = stop
+    return out
+
+
+def prepare(task: tuple[str, str, tuple[int, ...], tuple[str, ...]]) -> dict[str, Any]:
+    """One task of :func:`plan_preparations`: its values by key ({} when it fails: the
+    batches then compute them, and record any error per run)."""
+    kind_name, config_json, seeds, keys = task
+    try:
+        kind = get_run_kind(kind_name)
+        assert isinstance(kind, PreparingRunKind)
+        data = kind.validate(json.loads(config_json), f"preparation of seeds {list(seeds)}")
+        values = kind.prepare(data, seeds)
+    except Exception:
+        return {}
+    return dict(zip(keys, values, strict=True))
 
 
 def simulate_configs(cfg: ScenarioConfig, seeds: Sequence[int]) -> list[dict[str, Any]]:
@@ -242,11 +325,14 @@ def plan_batches(specs: Sequence[RunSpec], batch: int) -> list[tuple[RunSpec, ..
     return out
 
 
-def execute_batch(specs: Sequence[RunSpec]) -> list[dict[str, Any]]:
+def execute_batch(
+    specs: Sequence[RunSpec], prepared: Mapping[str, Any] | None = None
+) -> list[dict[str, Any]]:
     """Execute the runs of one batch (one :func:`batch_key`) as one call; their summaries.
 
     Each config is validated and its id checked as by
-    :func:`hasim.runner.runs.execute_run`.
+    :func:`hasim.runner.runs.execute_run`. ``prepared``: values of
+    :func:`plan_preparations` by key (for a :class:`PreparingRunKind`).
 
     Raises:
         ValueError: the runs do not share a batch key.
@@ -261,6 +347,8 @@ def execute_batch(specs: Sequence[RunSpec]) -> list[dict[str, Any]]:
         return simulate_configs(cfgs[0], seeds)
     datas = [s.resolved() for s in specs]
     kind = get_run_kind(specs[0].kind)
+    if prepared and isinstance(kind, PreparingRunKind):
+        return kind.execute_prepared(datas, seeds, prepared)
     if isinstance(kind, SharingRunKind):
         return kind.execute_shared(datas, seeds)
     assert isinstance(kind, BatchRunKind)  # batch_key is None otherwise

@@ -22,8 +22,14 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from hasim.io import UserError
-from hasim.runner.backends import backend_context, check_backend, map_unordered
-from hasim.runner.batching import auto_batch_size, plan_batches
+from hasim.runner.backends import backend_context, check_backend, map_unordered, pin_threads
+from hasim.runner.batching import (
+    auto_batch_size,
+    plan_batches,
+    plan_preparations,
+    preparation_keys,
+    prepare,
+)
 from hasim.runner.results import write_results
 from hasim.runner.runs import (
     RESERVED_COLUMNS,
@@ -297,9 +303,17 @@ class StudySummary:
     plan: StudyPlan = field(repr=False)
 
 
-def _run_item(item: tuple[str, tuple[RunSpec, ...], bool, bool, int | None]) -> list[RunOutcome]:
+def _run_item(
+    item: tuple[str, tuple[RunSpec, ...], bool, bool, int | None, dict[str, Any]],
+) -> list[RunOutcome]:
     """joblib task: a batch of runs (module level, so every backend's workers import it)."""
     return run_batch_task(*item)
+
+
+def _prepare_item(task: tuple[str, str, tuple[int, ...], tuple[str, ...]]) -> dict[str, Any]:
+    """joblib task: one preparation (:func:`hasim.runner.batching.prepare`)."""
+    pin_threads()
+    return prepare(task)
 
 
 def _base_config(scenario: ScenarioConfig | str | Path, duration_s: float | None) -> ScenarioConfig:
@@ -430,8 +444,18 @@ def run_plan(
         batches = plan_batches(todo, 1 if trajectories else size)
         # local workers die with this process; a remote cluster's belong to the cluster
         owner = os.getpid() if scheduler is None else None
-        items = [(str(root.absolute()), b, trajectories, details, owner) for b in batches]
         try:
+            # values that batches of several cells share (the airspace runs' references),
+            # each computed once in tasks of their own, then handed to the batches
+            prepared: dict[str, Any] = {}
+            preps = plan_preparations(todo, size) if size > 1 and not trajectories else []
+            for values in map_unordered(_prepare_item, preps, backend=backend, n_jobs=n_jobs):
+                prepared.update(values)
+            items = [
+                (str(root.absolute()), b, trajectories, details, owner,
+                 {k: prepared[k] for _, k, _, _ in preparation_keys(b) if k in prepared})
+                for b in batches
+            ]  # fmt: skip
             for outcomes in map_unordered(_run_item, items, backend=backend, n_jobs=n_jobs):
                 for outcome in outcomes:
                     if outcome.ok:

@@ -95,33 +95,39 @@ def run_batch_task(
     trajectories: bool = False,
     details: bool = True,
     owner_pid: int | None = None,
+    prepared: dict[str, Any] | None = None,
 ) -> list[RunOutcome]:
     """Execute a batch of runs (:func:`hasim.runner.batching.plan_batches`) in a worker.
 
     The batch is simulated as W worlds of one call and each run's files are written
-    as by :func:`run_task`. A batch of one, a batch with trajectories, and a batch
-    whose call raises (a policy that draws random numbers, a bad config) run one by
-    one through :func:`run_task`, so that every failure is recorded per run. Never
+    as by :func:`run_task`. A batch of one (without ``prepared`` values, those of
+    :func:`hasim.runner.batching.plan_preparations`), a batch with trajectories, and a
+    batch whose call raises (a policy that draws random numbers, a bad config) run one
+    by one through :func:`run_task`, so that every failure is recorded per run. Never
     raises an Exception. With ``owner_pid`` (the sweep's process) the worker exits
     when that process dies, and holds ``root/.workers.lock`` while it works
     (:mod:`hasim.runner.ownership`).
     """
     watch_owner(owner_pid)
     with holding_study(root):
-        return _run_batch(root, specs, trajectories, details)
+        return _run_batch(root, specs, trajectories, details, prepared)
 
 
 def _run_batch(
-    root: str, specs: Sequence[RunSpec], trajectories: bool, details: bool
+    root: str,
+    specs: Sequence[RunSpec],
+    trajectories: bool,
+    details: bool,
+    prepared: dict[str, Any] | None = None,
 ) -> list[RunOutcome]:
-    if len(specs) == 1 or trajectories:
+    if (len(specs) == 1 and not prepared) or trajectories:
         return [run_task(root, s, trajectories, details) for s in specs]
     pin_threads()
     from hasim.runner.batching import execute_batch
 
     layout = StudyLayout(Path(root))
     try:
-        summaries = execute_batch(specs)
+        summaries = execute_batch(specs, prepared)
     except Exception:
         return [run_task(root, s, trajectories, details) for s in specs]
     out = []

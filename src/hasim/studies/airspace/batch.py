@@ -10,7 +10,9 @@ Runs that differ only where the simulation cannot see it share their worlds
 (:func:`simulation_config`, :func:`simulate_airspace_runs`): in ``manned`` mode nobody
 is equipped with sense and avoid, so the resolver is never called and the runs of one
 seed under every resolver are one simulation; each run's summary still names its own
-resolver.
+resolver. The references of a study's seeds are computed once, before its batches
+(:class:`hasim.runner.batching.PreparingRunKind`: :func:`reference_worlds`), and
+handed to each batch that needs them.
 """
 
 from __future__ import annotations
@@ -23,16 +25,24 @@ from typing import Any
 import numpy as np
 
 from hasim.runner.batching import world_bytes_estimate
-from hasim.studies.airspace.interaction import encounter_tracker
+from hasim.runner.runs import canonical_json
+from hasim.studies.airspace.interaction import REFERENCES, encounter_tracker, world_references
+from hasim.studies.airspace.reference import WorldReference
 from hasim.studies.airspace.run import (
     AirspaceRunConfig,
     expand,
     parse_airspace_run,
     simulate_airspace,
 )
-from hasim.studies.airspace.summary import reference_key, run_summary
+from hasim.studies.airspace.summary import reference_config, reference_key, run_summary
 
-__all__ = ["AIRSPACE_RUN", "simulate_airspace_batch", "simulate_airspace_runs", "simulation_config"]
+__all__ = [
+    "AIRSPACE_RUN",
+    "reference_worlds",
+    "simulate_airspace_batch",
+    "simulate_airspace_runs",
+    "simulation_config",
+]
 
 
 def simulation_config(cfg: AirspaceRunConfig) -> dict[str, Any]:
@@ -60,6 +70,21 @@ def simulate_airspace_batch(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> lis
     return simulate_airspace_runs([(cfg, s) for s in seeds])
 
 
+def reference_worlds(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> list[WorldReference]:
+    """The reference of (cfg, seed) for every seed (what :func:`simulate_airspace_runs`
+    computes first; the seeds' reference runs as worlds of one call, from this process's
+    memo where it has them)."""
+    from hasim.scenarios.build import build_batch
+
+    exps = [expand(cfg, s) for s in seeds]
+    built = build_batch([e.scenario for e in exps], own_durations=True)
+    durations = [e.scenario.sim.duration_s for e in exps]
+    keys = [reference_key(cfg, s) for s in seeds]
+    return world_references(
+        built.state, built.plan, built.params, cfg.levels.horizon_nm, durations, keys
+    )
+
+
 def simulate_airspace_runs(runs: Sequence[tuple[AirspaceRunConfig, int]]) -> list[dict[str, Any]]:
     """The summary of every run (cfg, seed), each distinct seed simulated once.
 
@@ -73,7 +98,6 @@ def simulate_airspace_runs(runs: Sequence[tuple[AirspaceRunConfig, int]]) -> lis
         ValueError: the configs differ in their simulation config, or as
             :func:`simulate_airspace_batch`.
     """
-    from hasim.runner.runs import canonical_json
     from hasim.scenarios.build import build_batch
     from hasim.sim.engine import simulate_worlds
 
@@ -144,6 +168,23 @@ class _AirspaceRun:
             for d, s in zip(datas, seeds, strict=True)
         ]
         return simulate_airspace_runs(runs)
+
+    def preparation(self, data: Mapping[str, Any], seed: int) -> tuple[str, str] | None:
+        cfg = parse_airspace_run(data, "airspace run")
+        return canonical_json(reference_config(cfg)), reference_key(cfg, seed)
+
+    def prepare(self, data: Mapping[str, Any], seeds: Sequence[int]) -> list[Any]:
+        return reference_worlds(parse_airspace_run(data, "airspace references"), seeds)
+
+    def execute_prepared(
+        self,
+        datas: Sequence[Mapping[str, Any]],
+        seeds: Sequence[int],
+        prepared: Mapping[str, Any],
+    ) -> list[dict[str, Any]]:
+        for key, ref in prepared.items():  # this process's memo holds them from now on
+            REFERENCES.put(key, ref)
+        return self.execute_shared(datas, seeds)
 
     def world_bytes(self, data: Mapping[str, Any]) -> int:
         t = parse_airspace_run(data, "airspace run").traffic

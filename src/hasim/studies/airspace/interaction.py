@@ -64,6 +64,7 @@ __all__ = [
     "EncounterTracker",
     "encounter_figures",
     "encounter_tracker",
+    "world_references",
 ]
 
 OFF_TRACK_H_M: float = nm_to_m(0.1)
@@ -292,12 +293,34 @@ def encounter_tracker(
             :func:`hasim.studies.airspace.summary.reference_key`.
         memo: where references are kept (None: always simulate).
     """
-    from hasim.sim.engine import fly_worlds
+    p, kernels = _volumes_and_kernels(params, horizon_nm)
+    refs = world_references(state, plan, params, horizon_nm, durations_s, keys, memo)
+    return EncounterTracker(refs, p, kernels)
 
-    p = InteractionParams.of(params, horizon_nm)
+
+def _volumes_and_kernels(params: SimParams, horizon_nm: float) -> tuple[InteractionParams, Any]:
+    """The run's encounter volumes, and the recorders' kernels (None: numpy)."""
     kernels = None
     if params.kernels == "compiled":
         kernels = import_kernels("hasim.studies.airspace.encounter_kernel")
+    return InteractionParams.of(params, horizon_nm), kernels
+
+
+def world_references(
+    state: AircraftState,
+    plan: FlightPlan,
+    params: SimParams,
+    horizon_nm: float,
+    durations_s: Sequence[float],
+    keys: Sequence[str | None] | None = None,
+    memo: ReferenceMemo | None = REFERENCES,
+) -> list[WorldReference]:
+    """Every world's :class:`WorldReference`: from ``memo`` under its key, else
+    simulated (the missing worlds as one batch) and put there (arguments as
+    :func:`encounter_tracker`)."""
+    from hasim.sim.engine import fly_worlds
+
+    p, kernels = _volumes_and_kernels(params, horizon_nm)
     keys = list(keys) if keys is not None else [None] * state.n_worlds
     refs = [memo.get(k) if memo is not None else None for k in keys]
     missing = [w for w, r in enumerate(refs) if r is None]
@@ -314,4 +337,4 @@ def encounter_tracker(
             refs[w] = ref
             if memo is not None:
                 memo.put(keys[w], ref)
-    return EncounterTracker([r for r in refs if r is not None], p, kernels)
+    return [r for r in refs if r is not None]

@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from hasim.sim.engine import SimResult
     from hasim.studies.airspace.run import AirspaceRunConfig, Expanded
 
-__all__ = ["DAA_FIGURES", "daa_figures", "reference_key", "run_summary"]
+__all__ = ["DAA_FIGURES", "daa_figures", "reference_config", "reference_key", "run_summary"]
 
 _NOT_IN_REFERENCE: tuple[str, ...] = (
     "mode", "resolver", "pilots", "kernels", "record_every_s", "daa",
@@ -31,13 +31,19 @@ _NOT_IN_REFERENCE: tuple[str, ...] = (
 level-0 there, nobody resolves, and the kernels give the same bits)."""
 
 
-def reference_key(cfg: AirspaceRunConfig, seed: int) -> str:
-    """What the run's reference (:mod:`hasim.studies.airspace.interaction`) depends on:
-    the config without :data:`_NOT_IN_REFERENCE`, and the seed (canonical JSON)."""
-    data = cfg.model_dump(mode="json", exclude_none=True)
+def reference_config(cfg: AirspaceRunConfig) -> dict[str, Any]:
+    """The config without :data:`_NOT_IN_REFERENCE`: what the references of its seeds
+    depend on (JSON)."""
+    data: dict[str, Any] = cfg.model_dump(mode="json", exclude_none=True)
     for key in _NOT_IN_REFERENCE:
         data.pop(key, None)
-    return canonical_json({"config": data, "seed": seed})
+    return data
+
+
+def reference_key(cfg: AirspaceRunConfig, seed: int) -> str:
+    """What the run's reference (:mod:`hasim.studies.airspace.interaction`) depends on:
+    :func:`reference_config` and the seed (canonical JSON)."""
+    return canonical_json({"config": reference_config(cfg), "seed": seed})
 
 
 def _mean_nm(values: FloatArray) -> float | None:
