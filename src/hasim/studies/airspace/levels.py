@@ -23,7 +23,6 @@ the scenario of one mode; one crowded-airspace run (traffic drawn from the seed)
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -142,7 +141,7 @@ def apply_mode(
     if mode not in MODES:
         raise ValueError(f"unknown responsibility mode {mode!r}; known: {', '.join(MODES)}")
     mix = mix or LevelMix()
-    data = copy.deepcopy(scenario.model_dump(mode="json", exclude_none=True))
+    data = scenario.model_dump(mode="json", exclude_none=True)  # a new tree: ours to edit
     manned = [a for a in data["aircraft"] if a["kind"] == "manned"]
     if len(levels) != len(manned):
         raise ValueError(f"{len(levels)} levels for {len(manned)} manned aircraft")
