@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -259,10 +261,20 @@ def study_summary(res: EncounterStudyResult) -> dict[str, Any]:
             key: _label_summary(v) for (hh, key), v in res.pairing_labels.items() if hh == h
         }
         results[_hkey(h)] = {}
-    for (h, p), out in res.cases.items():
+
+    def row(case: tuple[tuple[float, str], CaseOutcome]) -> dict[str, Any]:
+        (h, p), out = case
         own = res.label_for(h, p).difficult
         key = parse_pairing(p).responders_key
-        results[_hkey(h)][p] = _case_summary(out, own, res.labels[h].difficult, key, cfg.seed)
+        return _case_summary(out, own, res.labels[h].difficult, key, cfg.seed)
+
+    # the rows' bootstrap intervals (each from its own seeded generator) in threads:
+    # numpy releases the GIL in their resampling, and the rows are the same bits
+    cases = list(res.cases.items())
+    with ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1))) as pool:
+        rows = list(pool.map(row, cases))
+    for ((h, p), _), r in zip(cases, rows, strict=True):
+        results[_hkey(h)][p] = r
     ep = {
         k: _num(v) if isinstance(v, float) else v for k, v in asdict(cfg.encounter_params).items()
     }
