@@ -30,6 +30,7 @@ from hasim.studies.airspace.interaction import REFERENCES, encounter_tracker, wo
 from hasim.studies.airspace.reference import WorldReference
 from hasim.studies.airspace.run import (
     AirspaceRunConfig,
+    Expanded,
     expand,
     parse_airspace_run,
     simulate_airspace,
@@ -70,15 +71,28 @@ def simulate_airspace_batch(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> lis
     return simulate_airspace_runs([(cfg, s) for s in seeds])
 
 
-def reference_worlds(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> list[WorldReference]:
-    """The reference of (cfg, seed) for every seed (what :func:`simulate_airspace_runs`
-    computes first; the seeds' reference runs as worlds of one call, from this process's
-    memo where it has them)."""
+def _worlds(
+    cfg: AirspaceRunConfig, seeds: Sequence[int]
+) -> tuple[list[Expanded], Any, list[float]]:
+    """The seeds' expanded runs, their worlds built as one batch, and each one's duration, s.
+
+    Raises:
+        ValueError: the seeds' worlds differ in their number of aircraft.
+    """
     from hasim.scenarios.build import build_batch
 
     exps = [expand(cfg, s) for s in seeds]
     built = build_batch([e.scenario for e in exps], own_durations=True)
-    durations = [e.scenario.sim.duration_s for e in exps]
+    if len({len([i for i in ids if not i.startswith("_pad")]) for ids in built.world_ids}) > 1:
+        raise ValueError("airspace batch: the seeds' worlds differ in their number of aircraft")
+    return exps, built, [e.scenario.sim.duration_s for e in exps]
+
+
+def reference_worlds(cfg: AirspaceRunConfig, seeds: Sequence[int]) -> list[WorldReference]:
+    """The reference of (cfg, seed) for every seed (what :func:`simulate_airspace_runs`
+    computes first; the seeds' reference runs as worlds of one call, from this process's
+    memo where it has them)."""
+    _, built, durations = _worlds(cfg, seeds)
     keys = [reference_key(cfg, s) for s in seeds]
     return world_references(
         built.state, built.plan, built.params, cfg.levels.horizon_nm, durations, keys
@@ -98,7 +112,6 @@ def simulate_airspace_runs(runs: Sequence[tuple[AirspaceRunConfig, int]]) -> lis
         ValueError: the configs differ in their simulation config, or as
             :func:`simulate_airspace_batch`.
     """
-    from hasim.scenarios.build import build_batch
     from hasim.sim.engine import simulate_worlds
 
     if len({canonical_json(simulation_config(c)) for c, _ in runs}) > 1:
@@ -106,11 +119,7 @@ def simulate_airspace_runs(runs: Sequence[tuple[AirspaceRunConfig, int]]) -> lis
     cfg = runs[0][0]
     seeds = list(dict.fromkeys(s for _, s in runs))
     t0 = time.perf_counter()
-    exps = [expand(cfg, s) for s in seeds]
-    built = build_batch([e.scenario for e in exps], own_durations=True)
-    if len({len([i for i in ids if not i.startswith("_pad")]) for ids in built.world_ids}) > 1:
-        raise ValueError("airspace batch: the seeds' worlds differ in their number of aircraft")
-    durations = [e.scenario.sim.duration_s for e in exps]
+    exps, built, durations = _worlds(cfg, seeds)
     t1 = time.perf_counter()
     keys = [reference_key(cfg, s) for s in seeds]
     tracker = encounter_tracker(

@@ -292,16 +292,6 @@ def _encounters(cfg: EncounterStudyConfig) -> EncounterSet:
     return generate_encounters(cfg.n, np.random.default_rng(cfg.seed), cfg.encounter_params)
 
 
-def _case_task(
-    item: tuple[EncounterStudyConfig, float, str, float, PilotFactory | None],
-) -> CaseOutcome:
-    """Worker entry point: regenerate the (bit-identical) encounters and run one case."""
-    cfg, h, pairing, duration, factory = item
-    return run_case(
-        _encounters(cfg), h, pairing, duration, cfg.seed, factory, well_clear=cfg.well_clear
-    )
-
-
 def _label(enc: EncounterSet, h: float, key: str | None, search: SearchParams) -> DifficultResult:
     """The joint difficult label at horizon ``h`` (``key`` None) or the per-pairing one
     of the responders ``key``, each from its own first detection."""
@@ -330,13 +320,15 @@ def _study_task(task: _Task) -> tuple[_Task, DifficultResult | CaseOutcome, floa
     """Worker entry point of a parallel study: the task's result from the regenerated
     (bit-identical) encounters, and its wall time, s."""
     t0 = time.perf_counter()
+    cfg, h, enc = task.cfg, task.horizon_nm, _encounters(task.cfg)
+    res: DifficultResult | CaseOutcome
     if task.what == "label":
-        res: DifficultResult | CaseOutcome = _label(
-            _encounters(task.cfg), task.horizon_nm, task.name, task.search
-        )
+        res = _label(enc, h, task.name, task.search)
     else:
         assert task.name is not None
-        res = _case_task((task.cfg, task.horizon_nm, task.name, task.duration_s, task.factory))
+        res = run_case(
+            enc, h, task.name, task.duration_s, cfg.seed, task.factory, well_clear=cfg.well_clear
+        )
     return task, res, time.perf_counter() - t0
 
 
